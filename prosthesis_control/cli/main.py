@@ -1,0 +1,86 @@
+"""The `prosthesis` command: one subcommand per user task; each lives in its own module.
+
+Subcommand modules expose ``add_arguments(parser)`` and ``run(args) -> int``; they are imported only when
+their subcommand runs, so ``prosthesis --help`` stays fast and a broken optional part cannot break the rest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+from collections.abc import Sequence
+
+# subcommand -> (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("prosthesis_control.cli.demo", "bring the node graph up, grasp, hold, release, record, plot"),
+    "bringup": ("prosthesis_control.cli.bringup", "start the finger node graph (lockstep or realtime)"),
+    "record": ("prosthesis_control.bags.record_cli", "record topics into a rosbag2 bag"),
+    "replay": ("prosthesis_control.bags.replay_cli", "replay a rosbag2 bag onto topics"),
+    "regress": ("prosthesis_control.bags.regress", "replay a golden bag's inputs and compare outputs"),
+    "plot": ("prosthesis_control.bags.plot", "plot a recorded run"),
+    "bag": ("prosthesis_control.bags.bag_cli", "bag tools: info, repair"),
+    "simulate": ("prosthesis_sim.design.simulate_cli", "run a whole grasp in one process (the reference)"),
+}
+
+# `prosthesis design <study>` -> module in prosthesis_sim.design
+DESIGN_STUDIES: dict[str, str] = {
+    "approx": "recurrent approximation (eq. 2) against Table 1",
+    "tf": "linearized stepper transfer function (eq. 3-6) against the nonlinear model",
+    "brake": "brake friction torque: Table 2 and the correct ring area",
+    "holding": "largest object mass the brake holds through the transmission",
+    "angles": "dead zone against the initial angle between phalanges",
+    "sweep": "closing time vs maximum grip force over gear ratio and pulley radius",
+}
+
+
+def _default_to_loopback() -> None:
+    """Keep DDS discovery on this machine unless the user asked otherwise (secure default)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="prosthesis", description="prosthesis_stack user commands")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name, (module, help_text) in COMMANDS.items():
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        _add_module_arguments(p, module)
+    design = sub.add_parser("design", help="design studies from the paper's claims")
+    studies = design.add_subparsers(dest="study", required=True, metavar="STUDY")
+    for study, help_text in DESIGN_STUDIES.items():
+        module = f"prosthesis_sim.design.{study}"
+        p = studies.add_parser(study, help=help_text, description=help_text)
+        p.set_defaults(_module=module)
+        _add_module_arguments(p, module)
+    bench = sub.add_parser("bench", help="benchmarks as ratios against baselines run in the same process")
+    bench.set_defaults(_module="prosthesis_control.cli.bench")
+    _add_module_arguments(bench, "prosthesis_control.cli.bench")
+    return parser
+
+
+def _add_module_arguments(parser: argparse.ArgumentParser, module: str) -> None:
+    try:
+        mod = importlib.import_module(module)
+    except ImportError:
+        parser.set_defaults(_missing=module)
+        return
+    adder = getattr(mod, "add_arguments", None)
+    if adder is not None:
+        adder(parser)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    _default_to_loopback()
+    args = build_parser().parse_args(argv)
+    if getattr(args, "_missing", None):
+        print(f"prosthesis: {args._missing} is not available in this install", file=sys.stderr)
+        return 2
+    mod = importlib.import_module(args._module)
+    result: int = mod.run(args)
+    return result
+
+
+if __name__ == "__main__":
+    sys.exit(main())

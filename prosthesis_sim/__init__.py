@@ -1,0 +1,1 @@
+"""prosthesis_sim."""

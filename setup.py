@@ -1,0 +1,61 @@
+"""ament_python package prosthesis_stack: `colcon build` then `ros2 run prosthesis_stack <node>`,
+or `pip install .` for the same executables on PATH."""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+PACKAGE = "prosthesis_stack"
+HERE = Path(__file__).parent
+
+
+def _files(folder: str, pattern: str) -> list[str]:
+    return sorted(str(p) for p in (HERE / folder).glob(pattern) if p.is_file())
+
+
+NODES = {
+    "stepper_driver": "prosthesis_sim.nodes.stepper_driver:main",
+    "brake": "prosthesis_sim.nodes.brake:main",
+    "phalanx_dynamics": "prosthesis_sim.nodes.phalanx_dynamics:main",
+    "force_sensor": "prosthesis_sim.nodes.force_sensor:main",
+    "sim_clock": "prosthesis_sim.nodes.sim_clock:main",
+    "grasp_controller": "prosthesis_control.nodes.grasp_controller:main",
+    "bag_recorder": "prosthesis_control.nodes.bag_recorder:main",
+    "bag_player": "prosthesis_control.nodes.bag_player:main",
+    "prosthesis": "prosthesis_control.cli.main:main",
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["prosthesis_sim*", "prosthesis_control*"]),
+    package_data={"prosthesis_sim": ["py.typed"], "prosthesis_control": ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", [str(Path(p).relative_to(HERE)) for p in _files("config", "*.yaml")]),
+        (f"share/{PACKAGE}/launch", [str(Path(p).relative_to(HERE)) for p in _files("launch", "*.py")]),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "ros-jazzy-rclpy>=7.1,<7.2",
+        "ros-jazzy-common-interfaces>=5.3,<5.4",
+        "ros-jazzy-rmw-fastrtps-cpp>=8.4,<8.5",
+        "numpy>=1.26,<3",
+        "scipy>=1.11,<2",
+        "rosbags>=0.11,<0.12",
+        "matplotlib>=3.8,<4",
+        "PyYAML>=6,<7",
+        "tqdm>=4.66,<5",
+    ],
+    extras_require={
+        "test": ["pytest>=8,<10", "hypothesis>=6.100,<7", "colcon-common-extensions>=0.3,<0.4"],
+        "lint": ["ruff>=0.6,<1", "mypy>=1.10,<3", "types-PyYAML>=6,<7"],
+    },
+    zip_safe=True,
+    maintainer="prosthesis_stack maintainers",
+    maintainer_email="maintainers@prosthesis-stack.org",
+    description="Stepper-driven prosthetic finger simulation and grasp control for ROS 2 Jazzy",
+    license="Apache-2.0",
+    entry_points={"console_scripts": [f"{name} = {target}" for name, target in NODES.items()]},
+)
