@@ -1,0 +1,45 @@
+"""REP 107 diagnostics for every node: one status per node on ``/diagnostics``, once a second (wall time)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+
+from prosthesis_sim.nodes.lockstep import steady_clock
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
+
+Report = tuple[int, str, dict[str, object]]
+
+
+class Diagnostics:
+    """Publishes the status ``report()`` returns: (level, message, key-values)."""
+
+    def __init__(self, node: Node, report: Callable[[], Report], period_s: float = 1.0) -> None:
+        self._node = node
+        self._report = report
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._name = node.get_fully_qualified_name().lstrip("/")
+        node.create_timer(period_s, self.publish, clock=steady_clock())
+
+    def publish(self) -> None:
+        level, message, values = self._report()
+        status = DiagnosticStatus(
+            level=bytes([level]),
+            name=self._name,
+            message=message,
+            hardware_id="prosthesis_stack/sim",
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(array)
+
+
+def worst(*levels: int) -> int:
+    return max(levels, default=OK)
