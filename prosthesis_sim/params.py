@@ -50,6 +50,8 @@ class Spec:
             if value not in self.choices:
                 raise ParameterError(name, value, self.allowed(), self.unit)
             return
+        if isinstance(value, bool):
+            return
         values = value if isinstance(value, (list, tuple)) else (value,)
         for element in values:
             if isinstance(element, bool) or not isinstance(element, (int, float)):

@@ -315,8 +315,9 @@ class Participant:
         if self.mode != "lockstep" or self.t_prev is None:
             return
         if not self._started:
-            if self._inputs_ready(self.t_prev):
-                self._send_done(self.t_prev)
+            t0 = self.t_prev
+            if self._inputs_ready(t0) and all(ev.settle(t0, self.input_timeout) for ev in self.events):
+                self._send_done(t0)
             return
         if self._finishing is not None:
             self._try_finish()

@@ -22,12 +22,12 @@ from prosthesis_sim.params import Spec, from_mapping, specs
 T = TypeVar("T")
 
 
-def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
+def descriptor(name: str, spec: Spec, integer: bool = False) -> ParameterDescriptor:
     """A ROS descriptor that tells tools (and `ros2 param describe`) the unit and the allowed range."""
     unit = f" [{spec.unit}]" if spec.unit else ""
     d = ParameterDescriptor(name=name, description=spec.description + unit, additional_constraints=spec.allowed())
     if spec.low is not None and spec.high is not None and spec.choices is None:
-        if float(spec.low).is_integer() and float(spec.high).is_integer() and spec.unit in ("", "1", "count"):
+        if integer:
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
         else:
             d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high))]
@@ -55,7 +55,8 @@ def declare(node: Node, cls: type[T], defaults: T | None = None) -> T:
     for name, spec in specs(cls).items():
         default = _default_value(cls, name, getattr(base, name))
         try:
-            param = node.declare_parameter(name, default, descriptor(name, spec))
+            integer = isinstance(default, int) and not isinstance(default, bool)
+            param = node.declare_parameter(name, default, descriptor(name, spec, integer))
         except InvalidParameterValueException:
             override = node.get_parameter_or(name, Parameter(name, value=default)).value
             spec.check(name, override)

@@ -9,12 +9,13 @@ reported on ``/diagnostics`` (ERROR) and no longer waited for; it rejoins when i
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from typing import Any
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
 
+from prosthesis_sim.nodeparams import ClockParams
 from prosthesis_sim.nodes import diagnostics as diag
 from prosthesis_sim.nodes.lockstep import (
     DONE_TOPIC,
@@ -26,28 +27,11 @@ from prosthesis_sim.nodes.lockstep import (
 )
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
-from prosthesis_sim.params import param, positive, require, validate
-
-
-@dataclass(frozen=True)
-class ClockParams:
-    step: float = positive(1e-3, "lockstep macro step", "s", 1.0)
-    real_time_factor: float = param(0.0, "simulated seconds per wall second (0 = as fast as possible)", "", 0.0, 1000.0)
-    participants: tuple[str, ...] = param((), "fully qualified names of the nodes to wait for each step")
-    participant_timeout: float = positive(2.0, "wall time after which a silent participant is dropped", "s", 600.0)
-    startup_timeout: float = positive(60.0, "wall time to wait for every participant at start-up", "s", 3600.0)
-    start_time: float = param(0.0, "simulation time of the first step", "s", 0.0, 1e6)
-    end_time: float = param(0.0, "stop advancing at this simulation time (0 = never)", "s", 0.0, 1e6)
-
-    def __post_init__(self) -> None:
-        validate(self)
-        require(self.end_time == 0.0 or self.end_time > self.start_time, "end_time", self.end_time,
-                f"must be 0 or later than start_time = {self.start_time} s", "s")
 
 
 class SimClock(Node):
-    def __init__(self) -> None:
-        super().__init__("sim_clock")
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("sim_clock", **node_options)
         self.params = declare(self, ClockParams)
         p = self.params
         self.step_ns = round(p.step * NS_PER_S)

@@ -1,0 +1,124 @@
+"""``grasp_controller`` node: closes the loop (core: :class:`prosthesis_control.grasp.GraspController`).
+
+Subscribes ``grasp/command`` (Float64 target grip force [N]; 0 = release and open), ``fingertip/wrench``
+(measured force), ``motor/joint_states``, ``motor/driver`` (lost steps) and ``brake/state``. Publishes every step
+``motor/command`` (target angle, speed limit), ``motor/enable``, ``brake/command`` and ``grasp/state``, plus
+``grasp/target`` (Float64: the force set-point in force after clamping to ``[0, max_grip_force]``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64, String
+
+from prosthesis_control.grasp import GraspCommand, GraspController, GraspInputs, GraspParams
+from prosthesis_sim.nodes import diagnostics as diag
+from prosthesis_sim.nodes.common import ShellNode, check_joint_state, check_wrench, fill_joint_state, joint_state
+from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, CommandInput, EventPublisher, StampedInput, stamp_to_ns
+from prosthesis_sim.nodes.ros_params import declare
+from prosthesis_sim.nodes.runtime import run_node
+from prosthesis_sim.simulate import initial_grasp_inputs
+
+DRIVER = ["commanded", "load_angle", "lost_steps"]
+
+
+def check_target(msg: Float64) -> str | None:
+    value = float(msg.data)
+    return None if value == value and abs(value) != float("inf") else "non-finite grip force target"
+
+
+class GraspControllerNode(ShellNode):
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("grasp_controller", **node_options)
+        self.params = declare(self, GraspParams)
+        self.controller = GraspController(self.params)
+        self.live.track(GraspParams, self.params, self._on_params)
+        self.force = StampedInput(self, WrenchStamped, "fingertip/wrench", validate=check_wrench)
+        self.motor = StampedInput(self, JointState, "motor/joint_states",
+                                  validate=lambda m: check_joint_state(m, ["motor"]))
+        self.driver = StampedInput(self, JointState, "motor/driver", validate=lambda m: check_joint_state(m, DRIVER))
+        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
+        self.target = CommandInput(self, Float64, "grasp/command", validate=check_target)
+        self._targets_seen = 0
+        self.command_msg = joint_state(["motor"])
+        self.command_pub = self.create_publisher(JointState, "motor/command", STATE_QOS)
+        self.state_pub = self.create_publisher(String, "grasp/state", STATE_QOS)
+        self.target_pub = self.create_publisher(Float64, "grasp/target", STATE_QOS)
+        self.enable_pub = EventPublisher(self, Bool, "motor/enable", consumer_progress=self.motor)
+        self.brake_pub = EventPublisher(self, Bool, "brake/command", consumer_progress=self.brake)
+        self.last: GraspCommand | None = None
+        participant = self.start(self._step, self._publish_initial,
+                                 inputs=[self.force, self.motor, self.driver, self.brake],
+                                 events=[self.enable_pub, self.brake_pub])
+        self.target.ack = participant.acknowledge
+        diag.Diagnostics(self, self._report)
+
+    def _on_params(self, params: GraspParams) -> None:
+        self.params = params
+        self.controller.params = params
+
+    def _inputs(self, t_ns: int) -> GraspInputs:
+        force, motor, driver, brake = (self.read(i) for i in (self.force, self.motor, self.driver, self.brake))
+        return GraspInputs(
+            time=t_ns / NS_PER_S,
+            force=float(force.wrench.force.z) if force is not None else 0.0,
+            force_stamp=stamp_to_ns(force.header.stamp) / NS_PER_S if force is not None else -1.0,
+            force_saturated=False,
+            motor_angle=float(motor.position[0]) if motor is not None else 0.0,
+            motor_velocity=float(motor.velocity[0]) if motor is not None else 0.0,
+            brake_torque=float(brake.wrench.torque.z) if brake is not None else 0.0,
+            lost_steps=int(driver.position[2]) if driver is not None else 0,
+        )
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        if self.target.received != self._targets_seen and self.target.value is not None:
+            self._targets_seen = self.target.received
+            self.controller.set_target(float(self.target.value.data))
+        self.last = self.controller.step(self._inputs(t_to))
+        self._publish(t_to, self.last)
+
+    def _publish_initial(self, t_ns: int) -> None:
+        """Runs the controller once at t_0; start-up handshake repeats only republish that first command."""
+        if self.last is None:
+            self.last = self.controller.step(initial_grasp_inputs(t_ns / NS_PER_S))
+        self._publish(t_ns, self.last)
+
+    def _publish(self, t_ns: int, cmd: GraspCommand) -> None:
+        msg = fill_joint_state(self.command_msg, t_ns, [cmd.motor_target], [cmd.speed_limit], [0.0])
+        self.command_pub.publish(msg)
+        self.state_pub.publish(String(data=cmd.state.value))
+        self.target_pub.publish(Float64(data=float(cmd.force_target)))
+        enable, brake = Bool(data=cmd.motor_enabled), Bool(data=cmd.brake_engaged)
+        if self.shell.mode == "lockstep":  # changes reach the consumers exactly one step later
+            self.enable_pub.offer(enable)
+            self.brake_pub.offer(brake)
+        else:
+            self.enable_pub.publish_now(enable)
+            self.brake_pub.publish_now(brake)
+
+    def _report(self) -> diag.Report:
+        cmd = self.last
+        if cmd is None:
+            return diag.OK, "starting", {}
+        d = cmd.diagnostics
+        rejected = sum(i.rejected for i in (self.force, self.motor, self.driver, self.brake)) + self.target.rejected
+        level = diag.ERROR if cmd.state.value == "FAULT" else (diag.WARN if rejected else diag.OK)
+        return level, f"{cmd.state.value}: {cmd.reason}", {
+            "state": cmd.state.value,
+            "force_target": round(cmd.force_target, 3),
+            "slip": d.slips,
+            "regrips": d.regrips,
+            "stall": d.stalls,
+            "stale_input": d.stale_faults,
+            "lost_step_faults": d.lost_step_faults,
+            "rejected_targets": d.rejected_targets + self.target.rejected,
+            "clamped_targets": d.clamped_targets,
+            "rejected_inputs": rejected,
+        }
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("grasp_controller", GraspControllerNode, argv)

@@ -1,0 +1,98 @@
+"""What every plant and controller node shares: run mode, loop rate, stale-input timeout, message helpers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from prosthesis_sim.nodeparams import ShellParams
+from prosthesis_sim.nodes.lockstep import EventPublisher, Participant, StampedInput, ns_to_stamp
+from prosthesis_sim.nodes.ros_params import LiveParameters, declare
+
+
+class ShellNode(Node):
+    """A thin node: declares its parameters, then steps a core object through a :class:`Participant`."""
+
+    def __init__(self, name: str, **node_options: Any) -> None:
+        super().__init__(name, **node_options)
+        self.shell = declare(self, ShellParams)
+        if self.shell.mode == "lockstep" and not self.get_parameter("use_sim_time").value:
+            self.set_parameters([Parameter("use_sim_time", value=True)])
+        self.live = LiveParameters(self)
+        self.participant: Participant | None = None
+
+    def start(
+        self,
+        step: Callable[[int, int], None],
+        publish_initial: Callable[[int], None],
+        inputs: Sequence[StampedInput[Any]] = (),
+        events: Sequence[EventPublisher[Any]] = (),
+    ) -> Participant:
+        self.participant = Participant(
+            self,
+            step=step,
+            publish_initial=publish_initial,
+            inputs=inputs,
+            events=events,
+            mode=self.shell.mode,
+            rate_hz=self.shell.update_rate,
+            input_timeout=self.shell.input_timeout,
+        )
+        return self.participant
+
+    def read(self, inp: StampedInput[Any]) -> Any:
+        assert self.participant is not None
+        return self.participant.read(inp)
+
+
+def joint_state(names: Sequence[str]) -> JointState:
+    """A JointState with every array filled (REFERENCE.md: empty arrays break CDR round trips)."""
+    n = len(names)
+    return JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+
+
+def fill_joint_state(msg: JointState, t_ns: int, position: Sequence[float], velocity: Sequence[float],
+                     effort: Sequence[float]) -> JointState:
+    msg.header.stamp = ns_to_stamp(t_ns)
+    msg.position = [float(x) for x in position]
+    msg.velocity = [float(x) for x in velocity]
+    msg.effort = [float(x) for x in effort]
+    return msg
+
+
+def wrench(frame_id: str) -> WrenchStamped:
+    msg = WrenchStamped()
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def check_wrench(msg: WrenchStamped) -> str | None:
+    """Rejection reason for a wrench with non-finite components, else None."""
+    f, t = msg.wrench.force, msg.wrench.torque
+    if not finite(f.x, f.y, f.z, t.x, t.y, t.z):
+        return "non-finite wrench"
+    return None
+
+
+def check_joint_state(msg: JointState, names: Sequence[str], *, need_velocity: bool = True) -> str | None:
+    """Rejection reason for a JointState that does not carry finite values for exactly ``names``."""
+    if list(msg.name) != list(names):
+        return f"joint names {list(msg.name)} are not {list(names)}"
+    n = len(names)
+    if len(msg.position) != n:
+        return "position has the wrong length"
+    if need_velocity and len(msg.velocity) != n:
+        return "velocity has the wrong length"
+    if not finite(*msg.position, *msg.velocity, *msg.effort):
+        return "non-finite value"
+    return None

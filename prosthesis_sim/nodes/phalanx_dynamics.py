@@ -1,0 +1,90 @@
+"""``phalanx_dynamics`` node: drive rod, phalanges, return springs, contact (core: ``FingerSide``).
+
+Subscribes ``motor/joint_states`` (rotor angle and speed, turned into the drive-rod motor-end position by
+:func:`prosthesis_sim.plant.rod_drive`). Publishes ``joint_states`` (one entry per finger joint), ``motor/load``
+(torque.z = torque the rod puts on the motor shaft, frame ``motor_shaft``) and ``contact/wrench`` (true contact
+force ON the object at the fingertip, frame ``fingertip``: force.z = normal force (>= 0, along the contact normal
+into the object), force.x = tangential friction magnitude; torque zero).
+
+The node boundary sits at the compliant drive rod (REFERENCE.md section 5): the stiff contact stays inside this
+node's integrator, and the motor angle is extrapolated over the step with its speed (first-order hold).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+
+from prosthesis_sim.models.finger import FingerSide, object_for
+from prosthesis_sim.models.kinematics import FingerParams
+from prosthesis_sim.nodes import diagnostics as diag
+from prosthesis_sim.nodes.common import ShellNode, check_joint_state, fill_joint_state, joint_state, wrench
+from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
+from prosthesis_sim.nodes.ros_params import declare
+from prosthesis_sim.nodes.runtime import run_node
+from prosthesis_sim.plant import rod_drive
+
+
+class PhalanxDynamicsNode(ShellNode):
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("phalanx_dynamics", **node_options)
+        self.params = declare(self, FingerParams)
+        self.finger = FingerSide(self.params, object_for(self.params))
+        self.live.track(FingerParams, self.params, self._on_params)
+        self.motor = StampedInput(self, JointState, "motor/joint_states",
+                                  validate=lambda m: check_joint_state(m, ["motor"]))
+        self.joint_msg = joint_state(self.params.joint_names)
+        self.load_msg = wrench("motor_shaft")
+        self.contact_msg = wrench("fingertip")
+        self.joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
+        self.load_pub = self.create_publisher(WrenchStamped, "motor/load", STATE_QOS)
+        self.contact_pub = self.create_publisher(WrenchStamped, "contact/wrench", STATE_QOS)
+        self.slip_steps = 0
+        self.start(self._step, self._publish, inputs=[self.motor])
+        diag.Diagnostics(self, self._report)
+
+    def _on_params(self, params: FingerParams) -> None:
+        q = self.finger.state.positions[0]
+        self.params = params
+        self.finger = FingerSide(params, object_for(params))
+        self.finger.reset(q)
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        motor = self.read(self.motor)
+        theta, omega = (float(motor.position[0]), float(motor.velocity[0])) if motor is not None else (0.0, 0.0)
+        x, v = rod_drive(self.params, theta, omega)
+        state = self.finger.advance((t_to - t_from) / NS_PER_S, x, v)
+        self.slip_steps += int(state.slipping)
+        self._publish(t_to)
+
+    def _publish(self, t_ns: int) -> None:
+        s = self.finger.state
+        self.joint_pub.publish(fill_joint_state(self.joint_msg, t_ns, s.positions, s.velocities, s.efforts))
+        stamp = ns_to_stamp(t_ns)
+        self.load_msg.header.stamp = stamp
+        self.load_msg.wrench.torque.z = float(s.motor_load_torque)
+        self.load_pub.publish(self.load_msg)
+        self.contact_msg.header.stamp = stamp
+        self.contact_msg.wrench.force.z = float(s.normal_force)
+        self.contact_msg.wrench.force.x = float(s.tangential_force)
+        self.contact_pub.publish(self.contact_msg)
+
+    def _report(self) -> diag.Report:
+        s = self.finger.state
+        level = diag.WARN if (s.slipping or self.motor.lost or self.motor.rejected) else diag.OK
+        message = "slip" if s.slipping else ("stale input" if self.motor.lost else "ok")
+        return level, message, {
+            "in_contact": s.in_contact,
+            "contact_force": round(s.normal_force, 3),
+            "rod_force": round(s.rod_force, 3),
+            "slip": s.slipping,
+            "slip_steps": self.slip_steps,
+            "stale_input": self.motor.lost,
+            "rejected_inputs": self.motor.rejected,
+        }
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("phalanx_dynamics", PhalanxDynamicsNode, argv)

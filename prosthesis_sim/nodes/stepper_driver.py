@@ -1,0 +1,115 @@
+"""``stepper_driver`` node: two-phase stepper motor + driver (core: ``StepperDrive``).
+
+Subscribes ``motor/command`` (JointState ``["motor"]``: position = target rotor angle [rad], velocity = optional
+speed limit [rad/s]), ``motor/enable`` (Bool, true = coils energised), ``motor/load`` (torque the rods put on the
+shaft) and ``brake/state`` (holding torque the brake offers, applied here as stick-slip friction, where the net
+shaft torque is known). Publishes ``motor/joint_states`` (angle, speed, electromagnetic torque) and
+``motor/phases`` (JointState ``["phase_a", "phase_b"]``: position = current [A], velocity = terminal voltage [V],
+effort = back-EMF [V]) and ``motor/driver`` (JointState ``["commanded", "load_angle", "lost_steps"]``, position
+only: micro-step commanded rotor angle [rad], electrical load angle [rad], full steps lost so far), which a
+controller uses to stop squeezing when the motor slips.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from prosthesis_sim.models.driver import DriverParams
+from prosthesis_sim.models.stepper import StepperDrive, StepperParams
+from prosthesis_sim.nodeparams import StepperWiring
+from prosthesis_sim.nodes import diagnostics as diag
+from prosthesis_sim.nodes.common import ShellNode, check_joint_state, check_wrench, fill_joint_state, joint_state
+from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, CommandInput, StampedInput
+from prosthesis_sim.nodes.ros_params import declare
+from prosthesis_sim.nodes.runtime import run_node
+
+MOTOR = ["motor"]
+PHASES = ["phase_a", "phase_b"]
+DRIVER = ["commanded", "load_angle", "lost_steps"]
+ZEROS3 = (0.0, 0.0, 0.0)
+
+
+def check_command(msg: JointState) -> str | None:
+    reason = check_joint_state(msg, MOTOR, need_velocity=False)
+    if reason is None and msg.velocity and msg.velocity[0] < 0.0:
+        return "negative speed limit"
+    return reason
+
+
+class StepperDriverNode(ShellNode):
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__("stepper_driver", **node_options)
+        self.motor = declare(self, StepperParams)
+        self.driver = declare(self, DriverParams)
+        self.wiring = declare(self, StepperWiring)
+        self.drive = StepperDrive(self.motor, self.driver)
+        self.live.track(StepperParams, self.motor, lambda p: self._rebuild(motor=p))
+        self.live.track(DriverParams, self.driver, lambda p: self._rebuild(driver=p))
+        self.command = StampedInput(self, JointState, "motor/command", required=self.wiring.wait_for_command,
+                                    validate=check_command)
+        self.load = StampedInput(self, WrenchStamped, "motor/load", validate=check_wrench)
+        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
+        self.enable = CommandInput(self, Bool, "motor/enable")
+        self.joint_msg, self.phase_msg, self.driver_msg = joint_state(MOTOR), joint_state(PHASES), joint_state(DRIVER)
+        self.joint_pub = self.create_publisher(JointState, "motor/joint_states", STATE_QOS)
+        self.phase_pub = self.create_publisher(JointState, "motor/phases", STATE_QOS)
+        self.driver_pub = self.create_publisher(JointState, "motor/driver", STATE_QOS)
+        participant = self.start(self._step, self._publish, inputs=[self.command, self.load, self.brake])
+        self.enable.ack = participant.acknowledge
+        diag.Diagnostics(self, self._report)
+
+    def _rebuild(self, motor: StepperParams | None = None, driver: DriverParams | None = None) -> None:
+        self.motor = motor or self.motor
+        self.driver = driver or self.driver
+        theta = self.drive.state.theta
+        self.drive = StepperDrive(self.motor, self.driver, theta0=theta)
+
+    def _apply_commands(self) -> None:
+        cmd = self.read(self.command)
+        if cmd is not None:
+            limit = cmd.velocity[0] if len(cmd.velocity) else None
+            self.drive.command(cmd.position[0], limit if limit else None)
+        if self.enable.value is not None and bool(self.enable.value.data) != self.drive.enabled:
+            self.drive.set_enabled(bool(self.enable.value.data))
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        self._apply_commands()
+        load, brake = self.read(self.load), self.read(self.brake)
+        load_torque = float(load.wrench.torque.z) if load is not None else 0.0
+        brake_torque = max(float(brake.wrench.torque.z), 0.0) if brake is not None else 0.0
+        self.drive.advance((t_to - t_from) / NS_PER_S, load_torque, brake_torque)
+        self._publish(t_to)
+
+    def _publish(self, t_ns: int) -> None:
+        s = self.drive.state
+        self.joint_pub.publish(fill_joint_state(self.joint_msg, t_ns, [s.theta], [s.omega], [s.torque]))
+        self.phase_pub.publish(
+            fill_joint_state(self.phase_msg, t_ns, [s.i_a, s.i_b], [s.v_a, s.v_b], [s.e_a, s.e_b]))
+        self.driver_pub.publish(fill_joint_state(
+            self.driver_msg, t_ns, [s.commanded_angle, s.load_angle, float(s.lost_steps)], ZEROS3, ZEROS3))
+
+    def _report(self) -> diag.Report:
+        s = self.drive.state
+        rejected = self.command.rejected + self.load.rejected + self.brake.rejected + self.enable.rejected
+        stale = [i.topic for i in (self.command, self.load, self.brake) if i.lost]
+        level = diag.worst(diag.WARN if s.lost_steps else diag.OK, diag.WARN if rejected or stale else diag.OK)
+        message = "stall: lost steps" if s.lost_steps else ("stale input" if stale else "ok")
+        return level, message, {
+            "theta": round(s.theta, 5),
+            "load_angle_deg": round(math.degrees(s.load_angle), 2),
+            "lost_steps": s.lost_steps,
+            "stall": bool(s.lost_steps),
+            "enabled": s.enabled,
+            "rejected_inputs": rejected,
+            "last_rejection": self.command.last_rejection or self.load.last_rejection,
+            "stale_inputs": ",".join(stale),
+        }
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node("stepper_driver", StepperDriverNode, argv)
