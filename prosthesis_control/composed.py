@@ -17,7 +17,8 @@ from rclpy.node import Node
 from rclpy.utilities import try_shutdown
 
 from prosthesis_sim.errors import ConfigError, ParameterError
-from prosthesis_sim.nodes.runtime import EXIT_BAD_CONFIG, default_to_loopback, make_executor
+from prosthesis_sim.nodes.guard import failed
+from prosthesis_sim.nodes.runtime import EXIT_BAD_CONFIG, default_to_loopback, make_executor, spin
 
 
 def build(plan: list[dict[str, str]]) -> list[Node]:
@@ -47,13 +48,13 @@ def main(argv: list[str] | None = None) -> int:
         for node in nodes:
             executor.add_node(node)
         try:
-            executor.spin()
+            spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
             for node in nodes:
                 node.destroy_node()
-        return 0
+        return 1 if failed() else 0
     finally:
         try_shutdown()
 

@@ -140,6 +140,7 @@ class Graph:
         self._tmp = tempfile.TemporaryDirectory(prefix="prosthesis_graph_")
         self.folder = Path(self._tmp.name)
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
+        self.expected_exits: set[str] = set()
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env.setdefault("PYTHONUNBUFFERED", "1")
@@ -184,11 +185,13 @@ class Graph:
 
     def kill(self, fqn: str, sig: int = signal.SIGKILL) -> None:
         """Fault injection: end one node's process (multi-process graphs only)."""
+        self.expected_exits.add(fqn)
         self.processes[fqn].send_signal(sig)
 
     def restart(self, fqn: str) -> None:
         launch = next(x for x in self.launches if f"{x.namespace.rstrip('/')}/{x.name}" == fqn)
         params_file = write_params_file(launch, self.folder)
+        self.expected_exits.discard(fqn)
         self.processes[fqn] = subprocess.Popen(
             [*executable(launch.name), *ros_args(launch, params_file)],
             env=self.env, stdout=self._log(fqn + "_restart"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,

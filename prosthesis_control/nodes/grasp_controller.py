@@ -108,6 +108,7 @@ class GraspControllerNode(ShellNode):
         level = diag.ERROR if cmd.state.value == "FAULT" else (diag.WARN if rejected else diag.OK)
         return level, f"{cmd.state.value}: {cmd.reason}", {
             "state": cmd.state.value,
+            "targets_received": self.target.received,
             "force_target": round(cmd.force_target, 3),
             "slip": d.slips,
             "regrips": d.regrips,

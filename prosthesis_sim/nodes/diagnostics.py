@@ -7,11 +7,12 @@ from collections.abc import Callable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from prosthesis_sim.nodes.guard import guarded
 from prosthesis_sim.nodes.lockstep import steady_clock
 
-OK = DiagnosticStatus.OK
-WARN = DiagnosticStatus.WARN
-ERROR = DiagnosticStatus.ERROR
+OK = int.from_bytes(DiagnosticStatus.OK, "little")
+WARN = int.from_bytes(DiagnosticStatus.WARN, "little")
+ERROR = int.from_bytes(DiagnosticStatus.ERROR, "little")
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 
 Report = tuple[int, str, dict[str, object]]
@@ -25,7 +26,7 @@ class Diagnostics:
         self._report = report
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._name = node.get_fully_qualified_name().lstrip("/")
-        node.create_timer(period_s, self.publish, clock=steady_clock())
+        node.create_timer(period_s, guarded(node, self.publish), clock=steady_clock())
 
     def publish(self) -> None:
         level, message, values = self._report()

@@ -34,6 +34,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
 
+from prosthesis_sim.nodes.guard import guarded
+
 NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
 ACK_TOPIC = "/lockstep/ack"
@@ -93,7 +95,7 @@ class StampedInput(Generic[M]):
         self.lost = False
         self.received = 0
         self.on_arrival: Callable[[], None] = lambda: None
-        self.subscription = node.create_subscription(msg_type, topic, self._on_message, STATE_QOS)
+        self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), STATE_QOS)
 
     def _on_message(self, msg: M) -> None:
         reason = self._validate(msg) if self._validate is not None else None
@@ -151,7 +153,7 @@ class CommandInput(Generic[M]):
         self.last_rejection = ""
         self.last_wall = 0.0
         self.on_change: Callable[[M], None] = lambda msg: None
-        self.subscription = node.create_subscription(msg_type, topic, self._on_message, COMMAND_QOS)
+        self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), COMMAND_QOS)
 
     def _on_message(self, msg: M) -> None:
         reason = self._validate(msg) if self._validate is not None else None
@@ -269,12 +271,12 @@ class Participant:
         if mode == "lockstep":
             self._done_pub = node.create_publisher(TimeReference, DONE_TOPIC, SYNC_QOS)
             self._ack_pub = node.create_publisher(TimeReference, ACK_TOPIC, SYNC_QOS)
-            node.create_subscription(ClockMsg, "/clock", self._on_clock, SYNC_QOS)
+            node.create_subscription(ClockMsg, "/clock", guarded(node, self._on_clock), SYNC_QOS)
             if self.events:
-                node.create_subscription(TimeReference, ACK_TOPIC, self._on_ack, SYNC_QOS)
-            node.create_timer(0.01, self._poke, clock=steady_clock())
+                node.create_subscription(TimeReference, ACK_TOPIC, guarded(node, self._on_ack), SYNC_QOS)
+            node.create_timer(0.01, guarded(node, self._poke), clock=steady_clock())
         else:
-            node.create_timer(1.0 / rate_hz, self._on_wall_tick)
+            node.create_timer(1.0 / rate_hz, guarded(node, self._on_wall_tick))
 
     def read(self, inp: StampedInput[M]) -> M | None:
         """The value of ``inp`` this step owes to: stamped t_{k-1} in lockstep, the newest in realtime."""

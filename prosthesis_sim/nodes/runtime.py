@@ -1,7 +1,7 @@
 """Start-up and shut-down shared by every executable: loopback DDS by default, clean exit codes.
 
-Exit codes: 0 after a normal shutdown (Ctrl-C, SIGTERM), 2 when a parameter or a config file is invalid
-(one line on stderr naming it, no traceback).
+Exit codes: 0 after a normal shutdown (Ctrl-C, SIGTERM), 1 when a callback raised (traceback on stderr), 2 when
+a parameter or a config file is invalid (one line on stderr naming it, no traceback).
 """
 
 from __future__ import annotations
@@ -11,11 +11,13 @@ import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.utilities import try_shutdown
 
 from prosthesis_sim.errors import ConfigError, ParameterError
+from prosthesis_sim.nodes.guard import failed
 
 EXIT_BAD_CONFIG = 2
 
@@ -25,14 +27,27 @@ def default_to_loopback() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def make_executor() -> rclpy.executors.Executor:
+def make_executor(context: Context | None = None) -> rclpy.executors.Executor:
     """EventsExecutor where rclpy has it (several times the step rate of the default executor)."""
     try:
         from rclpy.experimental.events_executor import EventsExecutor
 
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     except ImportError:  # pragma: no cover - older rclpy
-        return SingleThreadedExecutor()
+        return SingleThreadedExecutor(context=context)
+
+
+def spin(executor: rclpy.executors.Executor) -> None:
+    """Spin until the context shuts down. (EventsExecutor.spin() of this rclpy never runs callbacks; its
+    spin_once does, so loop on that.)"""
+    context = executor.context
+    while context.ok():
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            if context.ok():
+                raise
+            return  # a signal shut the context down in the middle of a callback dispatch
 
 
 def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
@@ -48,12 +63,12 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str] | None 
         executor = make_executor()
         executor.add_node(node)
         try:
-            executor.spin()
+            spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
             executor.remove_node(node)
             node.destroy_node()
-        return 0
+        return 1 if failed() else 0
     finally:
         try_shutdown()

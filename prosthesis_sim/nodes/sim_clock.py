@@ -17,6 +17,7 @@ from sensor_msgs.msg import TimeReference
 
 from prosthesis_sim.nodeparams import ClockParams
 from prosthesis_sim.nodes import diagnostics as diag
+from prosthesis_sim.nodes.guard import guarded
 from prosthesis_sim.nodes.lockstep import (
     DONE_TOPIC,
     NS_PER_S,
@@ -47,8 +48,8 @@ class SimClock(Node):
         self._sim_start = self.t_ns
         self._held = False
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
-        self.create_subscription(TimeReference, DONE_TOPIC, self._on_done, SYNC_QOS)
-        self.create_timer(0.02, self._on_wall_timer, clock=steady_clock())
+        self.create_subscription(TimeReference, DONE_TOPIC, guarded(self, self._on_done), SYNC_QOS)
+        self.create_timer(0.02, guarded(self, self._on_wall_timer), clock=steady_clock())
         diag.Diagnostics(self, self._report)
         self._publish()
 

@@ -1,0 +1,789 @@
+"""The grasp controller: state machine, brake sequencing and force regulation. No rclpy.
+
+A Romano et al. (2011) style grasp state machine (REFERENCE.md section 4: Close → Load → Hold → Unload →
+Open), adapted to a position-commanded stepper with a spring-applied (power-off) brake on its shaft:
+
+    OPEN → CLOSING → SQUEEZING → HOLDING → RELEASING → OPEN,   and FAULT from any driving state.
+
+- OPEN: motor energised at ``open_angle``, brake released (a power-off brake is released while energised).
+- CLOSING: the target angle ramps at ``close_speed`` towards ``max_motor_angle`` until contact, i.e.
+  ``contact_confirm_samples`` consecutive new force samples ≥ ``contact_threshold`` with the motor past
+  ``free_travel``. The first sample over the threshold already halts the ramp.
+- SQUEEZING: the force law of :mod:`prosthesis_control.force_law` moves the target angle until
+  ``|F_target − F| ≤ force_tolerance`` for ``settle_time``; then the brake is engaged, and once it has had
+  ``brake_engage_wait`` and reports at least ``brake_engaged_fraction`` of ``brake_nominal_torque`` the
+  motor is switched off.
+- HOLDING: motor off, brake on. A force drop below ``F_target·(1 − slip_drop_fraction)`` is a slip:
+  re-grip to ``F_target·(1 + slip_margin)``. A new target re-squeezes; target 0 releases.
+- RELEASING: energise the motor at the present angle, after ``brake_release_lead`` release the brake,
+  wait for its torque to vanish, drive to ``open_angle`` at ``release_speed``.
+- FAULT: brake engaged, motor energised holding the angle it had when the fault came; left only by a
+  new command (0 → RELEASING; positive with fresh force data → SQUEEZING if in contact, else CLOSING).
+
+Every brake release, wherever it happens, goes through the same unlock sequence (motor energised first,
+brake released after the lead, motion only once the brake reports no torque), and the motor is only
+switched off while the brake reports holding torque: the held object is never left unsupported.
+
+The controller is deterministic: time only comes from :class:`GraspInputs.time` (sim time).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+from numbers import Real
+
+from prosthesis_control.force_law import StiffnessEstimator, back_off_angle, squeeze_rate
+from prosthesis_control.stall import StallMonitor
+from prosthesis_sim.params import param, positive, require, validate
+
+_MAX_DT = 0.05
+"""Longest time step [s] the integrators accept; a longer gap (a paused clock) is treated as this long."""
+
+
+class GraspState(str, Enum):
+    """The published ``grasp/state`` values (CONTRACT.md)."""
+
+    OPEN = "OPEN"
+    CLOSING = "CLOSING"
+    SQUEEZING = "SQUEEZING"
+    HOLDING = "HOLDING"
+    RELEASING = "RELEASING"
+    FAULT = "FAULT"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class _Phase(Enum):
+    """Sub-phase of a state: brake being unlocked, the state's own motion, brake being locked."""
+
+    UNLOCK = 0
+    ACTIVE = 1
+    LOCK = 2
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """Parameters of the grasp controller; the field names are the ROS parameter names."""
+
+    max_grip_force: float = positive(60.0, "largest grip force ever regulated to; above it the law backs off", "N")
+    contact_threshold: float = positive(1.2, "measured force that signals contact (Romano et al. 2011)", "N")
+    close_speed: float = positive(30.0, "motor rotor speed while closing towards contact", "rad/s")
+    open_angle: float = param(0.0, "motor angle of the open finger", "rad")
+    max_motor_angle: float = param(20.0, "motor angle of the fully closed finger (end of travel)", "rad")
+    free_travel: float = param(
+        0.0, "travel past open_angle within which a force reading is not accepted as contact", "rad", 0.0
+    )
+    contact_confirm_samples: int = param(
+        2, "consecutive new force samples over contact_threshold that confirm contact", "", 1, 100
+    )
+    squeeze_gain: float = positive(30.0, "g of the normalised integral law dθ/dt = g·(F*−F)/k̂", "1/s", 1000.0)
+    squeeze_speed_max: float = positive(30.0, "largest motor target rate while squeezing", "rad/s")
+    stiffness_prior: float = positive(
+        100.0, "stiffness k̂ assumed before the squeeze has travel (stiffest expected grasp)", "N/rad"
+    )
+    stiffness_min: float = positive(2.0, "lower bound of the stiffness estimate k̂", "N/rad")
+    stiffness_force_margin: float = positive(
+        0.25, "force added to the secant numerator so small motions overestimate k̂ (≈5 noise σ)", "N"
+    )
+    sensor_lag: float = param(
+        0.0035, "force-sensor lag assumed by the stiffness estimate (middle of the expected 2-5 ms)", "s", 0.0, 1.0
+    )
+    force_tolerance: float = positive(0.4, "|target − force| counted as settled", "N")
+    settle_time: float = param(0.05, "time the force must stay within force_tolerance before braking", "s", 0.0)
+    max_command_lead: float = positive(0.5, "largest distance of the target angle ahead of the rotor", "rad")
+    brake_nominal_torque: float = positive(2.0, "holding torque of the fully engaged brake", "N*m")
+    brake_engaged_fraction: float = param(
+        0.7, "fraction of brake_nominal_torque reported before the motor may be switched off", "", 0.0, 1.0,
+        low_open=True,
+    )
+    brake_released_fraction: float = param(
+        0.02, "fraction of brake_nominal_torque below which the brake counts as released", "", 0.0, 1.0,
+        low_open=True,
+    )
+    brake_engage_wait: float = positive(0.03, "least time between brake engage command and motor off", "s")
+    brake_engage_timeout: float = positive(0.2, "brake engage without holding-torque report: FAULT", "s")
+    brake_release_lead: float = positive(0.02, "motor energised and holding this long before brake release", "s")
+    brake_release_timeout: float = positive(0.15, "longest wait for the brake to report no torque", "s")
+    release_speed: float = positive(30.0, "motor rotor speed while opening", "rad/s")
+    position_tolerance: float = positive(0.02, "motor angle error counted as arrived (open / end of travel)", "rad")
+    slip_drop_fraction: float = param(
+        0.15, "relative force drop while holding that counts as slip", "", 0.0, 1.0, low_open=True, high_open=True
+    )
+    slip_min_drop: float = param(0.25, "least absolute force drop that counts as slip (noise floor)", "N", 0.0)
+    slip_margin: float = param(0.2, "re-grip target = target·(1 + slip_margin)", "", 0.0, 2.0)
+    stall_window: float = positive(0.1, "time without stall_min_progress of travel that is a stall", "s")
+    stall_min_progress: float = positive(0.05, "travel that counts as progress", "rad")
+    sensor_timeout: float = positive(0.05, "force data older than this (sim time) is stale: FAULT", "s")
+    overforce_timeout: float = positive(0.2, "force above max_grip_force for longer than this: FAULT", "s")
+    lost_steps_limit: int = param(0, "lost steps tolerated while closing or squeezing before FAULT", "", 0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        for name in ("contact_confirm_samples", "lost_steps_limit"):
+            value = getattr(self, name)
+            require(isinstance(value, int) and not isinstance(value, bool), name, value, "must be an integer")
+        require(
+            self.max_motor_angle > self.open_angle + self.free_travel + self.position_tolerance,
+            "max_motor_angle",
+            self.max_motor_angle,
+            f"must exceed open_angle + free_travel + position_tolerance = "
+            f"{self.open_angle + self.free_travel + self.position_tolerance:g}",
+            "rad",
+        )
+        require(
+            self.max_grip_force - self.force_tolerance > self.contact_threshold,
+            "max_grip_force",
+            self.max_grip_force,
+            f"must exceed contact_threshold + force_tolerance = {self.contact_threshold + self.force_tolerance:g}",
+            "N",
+        )
+        require(
+            self.stiffness_min < self.stiffness_prior,
+            "stiffness_min",
+            self.stiffness_min,
+            f"must be smaller than stiffness_prior = {self.stiffness_prior:g}",
+            "N/rad",
+        )
+        require(
+            self.brake_released_fraction < self.brake_engaged_fraction,
+            "brake_released_fraction",
+            self.brake_released_fraction,
+            f"must be smaller than brake_engaged_fraction = {self.brake_engaged_fraction:g}",
+        )
+        require(
+            self.brake_engage_timeout > self.brake_engage_wait,
+            "brake_engage_timeout",
+            self.brake_engage_timeout,
+            f"must exceed brake_engage_wait = {self.brake_engage_wait:g}",
+            "s",
+        )
+        require(
+            self.max_command_lead > self.stall_min_progress,
+            "max_command_lead",
+            self.max_command_lead,
+            f"must exceed stall_min_progress = {self.stall_min_progress:g} (or a blocked motor never stalls)",
+            "rad",
+        )
+
+    @property
+    def force_ceiling(self) -> float:
+        """Highest force setpoint [N]: ``max_grip_force − force_tolerance``, so settling never crosses the limit."""
+        return self.max_grip_force - self.force_tolerance
+
+    @property
+    def brake_holding_torque(self) -> float:
+        """Brake torque report [N·m] at which the brake counts as holding."""
+        return self.brake_engaged_fraction * self.brake_nominal_torque
+
+    @property
+    def brake_free_torque(self) -> float:
+        """Brake torque report [N·m] below which the brake counts as released."""
+        return self.brake_released_fraction * self.brake_nominal_torque
+
+
+@dataclass(frozen=True)
+class GraspInputs:
+    """What the controller sees at one step (all SI; angles are motor rotor angles)."""
+
+    time: float
+    """Sim time of this step [s]."""
+    force: float
+    """Latest measured normal fingertip force [N], positive pressing."""
+    force_stamp: float
+    """Sim time of that measurement [s]; staleness = time − force_stamp."""
+    force_saturated: bool
+    """The sensor reports its range end: the true force is at least ``force``."""
+    motor_angle: float
+    """Rotor angle [rad], positive closing."""
+    motor_velocity: float
+    """Rotor speed [rad/s]."""
+    brake_torque: float
+    """Holding torque the brake can apply right now [N·m]; 0 = released."""
+    lost_steps: int
+    """Cumulative lost-step count of the driver."""
+
+
+@dataclass(frozen=True)
+class GraspDiagnostics:
+    """Event counters since construction or :meth:`GraspController.reset` (REP 107 key-values)."""
+
+    slips: int = 0
+    regrips: int = 0
+    stalls: int = 0
+    rejected_targets: int = 0
+    clamped_targets: int = 0
+    rejected_inputs: int = 0
+    overforce_events: int = 0
+    saturated_samples: int = 0
+    stale_faults: int = 0
+    lost_step_faults: int = 0
+    brake_timeouts: int = 0
+    contact_losses: int = 0
+    faults: int = 0
+
+
+@dataclass(frozen=True)
+class GraspCommand:
+    """What the controller commands at one step."""
+
+    motor_target: float
+    """Target rotor angle [rad] (``motor/command`` position)."""
+    speed_limit: float
+    """Rotor speed limit [rad/s] (``motor/command`` velocity)."""
+    motor_enabled: bool
+    """Energise the coils (``motor/enable``)."""
+    brake_engaged: bool
+    """Engage the brake (``brake/command``)."""
+    state: GraspState
+    """``grasp/state``."""
+    reason: str
+    """Why the controller is in this state; for FAULT the fault text."""
+    force_target: float
+    """Force setpoint being regulated or held [N]; 0 when open or releasing."""
+    stiffness_estimate: float
+    """Latest k̂ [N/rad of motor angle]."""
+    diagnostics: GraspDiagnostics
+
+
+class _Counters:
+    """Mutable counters behind :class:`GraspDiagnostics` (one snapshot is built per change, not per step)."""
+
+    __slots__ = (
+        "brake_timeouts",
+        "clamped_targets",
+        "contact_losses",
+        "faults",
+        "lost_step_faults",
+        "overforce_events",
+        "regrips",
+        "rejected_inputs",
+        "rejected_targets",
+        "saturated_samples",
+        "slips",
+        "stale_faults",
+        "stalls",
+    )
+
+    def __init__(self) -> None:
+        for name in self.__slots__:
+            setattr(self, name, 0)
+
+    def snapshot(self) -> GraspDiagnostics:
+        return GraspDiagnostics(**{name: getattr(self, name) for name in self.__slots__})
+
+
+_UNLOCK_WAIT = 0
+_UNLOCK_FREE = 1
+_UNLOCK_TIMEOUT = 2
+
+
+class GraspController:
+    """Grasp a target force, hold it on the brake with the motor off, release. See the module docstring.
+
+    ``set_target`` takes ``grasp/command``; ``step`` runs one control period with the latest inputs and
+    returns the commands. A new target takes effect at the next ``step``.
+    """
+
+    _diag: GraspDiagnostics
+    _diag_dirty: bool
+    _counters: _Counters
+
+    def __init__(self, params: GraspParams | None = None) -> None:
+        self.params = params if params is not None else GraspParams()
+        p = self.params
+        self._estimator = StiffnessEstimator(
+            p.sensor_lag, p.stiffness_min, p.stiffness_prior, p.stiffness_force_margin
+        )
+        self._stall = StallMonitor(p.stall_window, p.stall_min_progress)
+        self.reset()
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def state(self) -> GraspState:
+        """The state after the last :meth:`step`."""
+        return self._state
+
+    @property
+    def diagnostics(self) -> GraspDiagnostics:
+        """Counters since construction or :meth:`reset`."""
+        if self._diag_dirty:
+            self._diag = self._counters.snapshot()
+            self._diag_dirty = False
+        return self._diag
+
+    def reset(self) -> None:
+        """Back to OPEN with no target, as after power-up (the power-off brake assumed engaged)."""
+        p = self.params
+        self._state = GraspState.OPEN
+        self._phase = _Phase.UNLOCK
+        self._reason = "power-up"
+        self._pending: float | None = None
+        self._target = 0.0
+        self._last_time: float | None = None
+        self._angle = p.open_angle
+        self._command = p.open_angle
+        self._fault_angle = p.open_angle
+        self._force = 0.0
+        self._force_stamp = -math.inf
+        self._motor_on = False
+        self._motor_since = 0.0
+        self._brake_on = True
+        self._brake_since = 0.0
+        self._brake_free = False
+        self._contact_samples = 0
+        self._settle_since: float | None = None
+        self._overforce_since: float | None = None
+        self._lost_base = 0
+        self._lost_now = 0
+        self._stall.reset()
+        self._estimator.reset(p.open_angle)
+        self._counters = _Counters()
+        self._diag = GraspDiagnostics()
+        self._diag_dirty = False
+
+    def set_target(self, force_N: float) -> bool:
+        """``grasp/command``: target grip force [N]; 0 releases and opens.
+
+        NaN, inf and non-numbers are rejected (returns False, counted). Values are clamped to
+        ``[0, max_grip_force]`` and positive values below ``contact_threshold`` are raised to it (a force
+        the contact detector cannot see cannot be regulated); clamping is counted. Returns True when
+        accepted.
+        """
+        p = self.params
+        if isinstance(force_N, bool) or not isinstance(force_N, Real) or not math.isfinite(force_N):
+            self._count("rejected_targets")
+            return False
+        value = float(force_N)
+        if value < 0.0:
+            value = 0.0
+        elif value > p.max_grip_force:
+            value = p.max_grip_force
+        elif 0.0 < value < p.contact_threshold:
+            value = p.contact_threshold
+        if value != force_N:
+            self._count("clamped_targets")
+        self._pending = value
+        return True
+
+    def step(self, inputs: GraspInputs) -> GraspCommand:
+        """Run one control period at ``inputs.time`` and return the commands (cheap; called at 1 kHz)."""
+        p = self.params
+        t = inputs.time
+        if self._last_time is None:
+            dt = 0.0
+            self._motor_since = t
+            self._brake_since = t
+            if math.isfinite(inputs.motor_angle):
+                self._angle = inputs.motor_angle
+                self._command = inputs.motor_angle
+                self._estimator.reset(inputs.motor_angle)
+            self._lost_base = inputs.lost_steps
+        else:
+            dt = t - self._last_time
+            if not dt > 0.0:
+                dt = 0.0
+            elif dt > _MAX_DT:
+                dt = _MAX_DT
+        self._last_time = t
+
+        self._lost_now = inputs.lost_steps
+        fresh = self._ingest(inputs)
+        self._estimator.track(self._angle, dt)
+        stale = t - self._force_stamp > p.sensor_timeout
+
+        if self._pending is not None:
+            self._apply_target(inputs, stale)
+
+        state = self._state
+        if state is GraspState.OPEN:
+            self._step_open(inputs, dt)
+        elif state is GraspState.CLOSING:
+            self._step_closing(inputs, dt, stale, fresh)
+        elif state is GraspState.SQUEEZING:
+            self._step_squeezing(inputs, dt, stale)
+        elif state is GraspState.HOLDING:
+            self._step_holding(inputs, stale)
+        elif state is GraspState.RELEASING:
+            self._step_releasing(inputs, dt)
+        else:
+            self._step_fault()
+        return self._output()
+
+    # ------------------------------------------------------------------ inputs and targets
+
+    def _ingest(self, inputs: GraspInputs) -> bool:
+        """Take the measurement if it is valid; True when it is a new sample."""
+        if math.isfinite(inputs.motor_angle):
+            self._angle = inputs.motor_angle
+        else:
+            self._count("rejected_inputs")
+        if not (math.isfinite(inputs.force) and math.isfinite(inputs.force_stamp)):
+            self._count("rejected_inputs")
+            return False
+        if inputs.force_saturated:
+            self._count("saturated_samples")
+        new = inputs.force_stamp > self._force_stamp
+        if new or inputs.force_stamp == self._force_stamp:
+            self._force = inputs.force
+            self._force_stamp = inputs.force_stamp
+        return new
+
+    def _setpoint(self) -> float:
+        return min(self._target, self.params.force_ceiling)
+
+    def _apply_target(self, inputs: GraspInputs, stale: bool) -> None:
+        target = self._pending
+        assert target is not None
+        state = self._state
+        p = self.params
+        if target == 0.0:
+            self._pending = None
+            self._target = 0.0
+            if state not in (GraspState.OPEN, GraspState.RELEASING):
+                self._enter(GraspState.RELEASING, "target 0 N: release and open")
+            return
+        if state is GraspState.FAULT and stale:
+            return  # a positive target recovers only with fresh force data; keep it pending
+        self._pending = None
+        previous = self._setpoint()
+        self._target = target
+        reason = f"target {target:g} N"
+        in_contact = not stale and self._force >= p.contact_threshold
+        if state is GraspState.OPEN:
+            self._enter(GraspState.CLOSING, reason + ": closing")
+        elif state is GraspState.SQUEEZING:
+            self._settle_since = None
+            if self._phase is _Phase.LOCK and abs(self._setpoint() - previous) > p.force_tolerance:
+                self._enter(GraspState.SQUEEZING, reason + ": re-squeeze")
+        elif state is GraspState.HOLDING:
+            if abs(self._setpoint() - self._force) > p.force_tolerance:
+                self._enter(GraspState.SQUEEZING, reason + ": re-squeeze")
+        elif state in (GraspState.RELEASING, GraspState.FAULT):
+            if in_contact:
+                self._enter(GraspState.SQUEEZING, reason + ": squeezing the object in contact")
+            else:
+                self._enter(GraspState.CLOSING, reason + ": closing")
+
+    # ------------------------------------------------------------------ transitions and actuators
+
+    def _count(self, name: str) -> None:
+        setattr(self._counters, name, getattr(self._counters, name) + 1)
+        self._diag_dirty = True
+
+    def _set_motor(self, on: bool, t: float) -> None:
+        if on != self._motor_on:
+            self._motor_on = on
+            self._motor_since = t
+
+    def _set_brake(self, on: bool, t: float) -> None:
+        if on != self._brake_on:
+            self._brake_on = on
+            self._brake_since = t
+        if on:
+            self._brake_free = False
+
+    def _enter(self, state: GraspState, reason: str, keep_command: bool = False) -> None:
+        assert self._last_time is not None
+        self._state = state
+        self._reason = reason
+        self._phase = _Phase.ACTIVE if self._brake_free else _Phase.UNLOCK
+        self._settle_since = None
+        self._contact_samples = 0
+        self._stall.reset()
+        if not keep_command:
+            self._command = self._angle
+        if state in (GraspState.CLOSING, GraspState.SQUEEZING):
+            self._lost_base = self._lost_now
+        if state is GraspState.SQUEEZING and self._phase is _Phase.ACTIVE and not keep_command:
+            self._estimator.anchor(self._force)
+
+    def _fault(self, reason: str, counter: str | None = None) -> None:
+        t = self._last_time
+        assert t is not None
+        self._count("faults")
+        if counter is not None:
+            self._count(counter)
+        self._state = GraspState.FAULT
+        self._reason = "fault: " + reason
+        self._phase = _Phase.ACTIVE
+        self._fault_angle = self._angle
+        self._command = self._angle
+        self._set_motor(True, t)
+        self._set_brake(True, t)
+        self._settle_since = None
+        self._stall.reset()
+
+    def _unlock(self, inputs: GraspInputs) -> int:
+        """Motor on at the held angle, brake released after the lead, wait for zero brake torque."""
+        p = self.params
+        t = inputs.time
+        self._set_motor(True, t)
+        if self._brake_on:
+            if t - self._motor_since >= p.brake_release_lead:
+                self._set_brake(False, t)
+            return _UNLOCK_WAIT
+        if inputs.brake_torque <= p.brake_free_torque:
+            self._brake_free = True
+            return _UNLOCK_FREE
+        if t - self._brake_since >= p.brake_release_timeout:
+            return _UNLOCK_TIMEOUT
+        return _UNLOCK_WAIT
+
+    def _check_lost_steps(self, inputs: GraspInputs) -> bool:
+        if inputs.lost_steps - self._lost_base > self.params.lost_steps_limit:
+            self._fault(
+                f"driver lost {inputs.lost_steps - self._lost_base} steps while {self._state.value}: "
+                "the rotor is not where it was commanded, squeezing would be blind",
+                "lost_step_faults",
+            )
+            return True
+        return False
+
+    def _check_stale(self, inputs: GraspInputs, stale: bool) -> bool:
+        if stale:
+            age = inputs.time - self._force_stamp
+            shown = "never received" if math.isinf(age) else f"{age * 1e3:.1f} ms old"
+            self._fault(
+                f"force data {shown} > sensor_timeout {self.params.sensor_timeout * 1e3:.1f} ms "
+                f"while {self._state.value}",
+                "stale_faults",
+            )
+            return True
+        return False
+
+    def _check_overforce(self, inputs: GraspInputs) -> bool:
+        """Track force above max_grip_force; FAULT (returns True) when it does not clear in time."""
+        p = self.params
+        over = self._force > p.max_grip_force or inputs.force_saturated
+        if not over:
+            self._overforce_since = None
+            return False
+        if self._overforce_since is None:
+            self._overforce_since = inputs.time
+            self._count("overforce_events")
+        elif inputs.time - self._overforce_since > p.overforce_timeout:
+            self._fault(
+                f"force {self._force:.1f} N above max_grip_force {p.max_grip_force:g} N for more than "
+                f"overforce_timeout {p.overforce_timeout:g} s"
+            )
+            return True
+        return False
+
+    def _clamp_command(self, value: float) -> float:
+        p = self.params
+        lead = p.max_command_lead
+        value = min(value, p.max_motor_angle, self._angle + lead)
+        return max(value, p.open_angle, self._angle - lead)
+
+    # ------------------------------------------------------------------ states
+
+    def _step_open(self, inputs: GraspInputs, dt: float) -> None:
+        p = self.params
+        if self._phase is _Phase.UNLOCK:
+            if self._unlock(inputs) == _UNLOCK_WAIT:
+                return
+            self._phase = _Phase.ACTIVE
+            self._command = self._angle
+        if self._command > p.open_angle:
+            self._command = max(self._command - p.release_speed * dt, p.open_angle)
+        else:
+            self._command = min(self._command + p.release_speed * dt, p.open_angle)
+
+    def _step_closing(self, inputs: GraspInputs, dt: float, stale: bool, fresh: bool) -> None:
+        p = self.params
+        if self._check_stale(inputs, stale) or self._check_lost_steps(inputs):
+            return
+        if self._phase is _Phase.UNLOCK:
+            result = self._unlock(inputs)
+            if result == _UNLOCK_TIMEOUT:
+                self._count("brake_timeouts")
+                self._fault(f"brake still reports {inputs.brake_torque:.3f} N*m after release: cannot close")
+            if result != _UNLOCK_FREE:
+                return
+            self._phase = _Phase.ACTIVE
+            self._command = self._angle
+        if fresh:
+            touching = self._force >= p.contact_threshold or inputs.force_saturated
+            if touching and self._angle >= p.open_angle + p.free_travel:
+                if self._contact_samples == 0:
+                    self._command = self._angle  # halt at the first sign of contact
+                    self._estimator.anchor(self._force)
+                self._contact_samples += 1
+                if self._contact_samples >= p.contact_confirm_samples:
+                    self._enter(
+                        GraspState.SQUEEZING,
+                        f"contact at {self._force:.2f} N, motor angle {self._angle:.3f} rad",
+                        keep_command=True,
+                    )
+                    self._check_overforce(inputs)
+                    return
+            else:
+                self._contact_samples = 0
+        moving = self._contact_samples == 0
+        if moving:
+            self._command = self._clamp_command(self._command + p.close_speed * dt)
+            if self._angle >= p.max_motor_angle - p.position_tolerance:
+                self._fault(
+                    f"no contact before max travel ({p.max_motor_angle:g} rad); force {self._force:.2f} N "
+                    f"< contact_threshold {p.contact_threshold:g} N"
+                )
+                return
+        if self._stall.update(inputs.time, self._angle, self._command, moving):
+            self._fault(
+                f"stall while closing: less than {p.stall_min_progress:g} rad of travel in "
+                f"{p.stall_window:g} s at {self._angle:.3f} rad without contact force",
+                "stalls",
+            )
+
+    def _step_squeezing(self, inputs: GraspInputs, dt: float, stale: bool) -> None:
+        p = self.params
+        t = inputs.time
+        if self._check_stale(inputs, stale) or self._check_lost_steps(inputs):
+            return
+        if self._check_overforce(inputs):
+            return
+        if self._phase is _Phase.UNLOCK:
+            result = self._unlock(inputs)
+            if result == _UNLOCK_TIMEOUT:
+                self._count("brake_timeouts")
+                self._fault(f"brake still reports {inputs.brake_torque:.3f} N*m after release: cannot squeeze")
+            if result != _UNLOCK_FREE:
+                return
+            self._phase = _Phase.ACTIVE
+            self._command = self._angle
+            self._estimator.anchor(self._force)
+            self._stall.reset()
+        if self._phase is _Phase.LOCK:
+            waited = t - self._brake_since
+            if waited >= p.brake_engage_wait and inputs.brake_torque >= p.brake_holding_torque:
+                self._set_motor(False, t)
+                self._state = GraspState.HOLDING
+                self._reason = f"holding {self._force:.2f} N on the brake, motor off"
+            elif waited >= p.brake_engage_timeout:
+                self._count("brake_timeouts")
+                self._fault(
+                    f"brake reports {inputs.brake_torque:.3f} N*m {waited * 1e3:.0f} ms after engage, "
+                    f"needs {p.brake_holding_torque:.3f} N*m: motor kept on"
+                )
+            return
+
+        setpoint = self._setpoint()
+        force = self._force
+        if force < 0.5 * p.contact_threshold:
+            self._count("contact_losses")
+            self._enter(GraspState.CLOSING, f"contact lost: force {force:.2f} N, closing again")
+            return
+        stiffness = self._estimator.update(force)
+        error = setpoint - force
+        if self._overforce_since is not None:
+            self._command = min(self._command, back_off_angle(self._angle, force, setpoint, stiffness))
+        else:
+            self._command += squeeze_rate(error, stiffness, p.squeeze_gain, p.squeeze_speed_max) * dt
+        self._command = self._clamp_command(self._command)
+
+        if self._stall.update(t, self._angle, self._command, True):
+            self._fault(
+                f"stall while squeezing: less than {p.stall_min_progress:g} rad of travel in "
+                f"{p.stall_window:g} s at {force:.2f} N of {setpoint:.2f} N",
+                "stalls",
+            )
+            return
+        if error > p.force_tolerance and self._angle >= p.max_motor_angle - p.position_tolerance:
+            self._fault(f"end of travel at {force:.2f} N before the target {setpoint:.2f} N")
+            return
+        if abs(error) <= p.force_tolerance:
+            if self._settle_since is None:
+                self._settle_since = t
+            elif t - self._settle_since >= p.settle_time:
+                self._phase = _Phase.LOCK
+                self._set_brake(True, t)
+                self._reason = f"settled at {force:.2f} N: engaging the brake"
+        else:
+            self._settle_since = None
+
+    def _step_holding(self, inputs: GraspInputs, stale: bool) -> None:
+        p = self.params
+        if self._check_stale(inputs, stale):
+            return
+        if inputs.brake_torque < p.brake_holding_torque:
+            self._fault(
+                f"brake lost holding torque ({inputs.brake_torque:.3f} N*m < {p.brake_holding_torque:.3f} N*m)"
+            )
+            return
+        self._check_overforce(inputs)
+        setpoint = self._setpoint()
+        force = self._force
+        if self._overforce_since is not None:
+            self._enter(GraspState.SQUEEZING, f"over-force {force:.1f} N while holding: backing off")
+            return
+        drop = setpoint - force
+        if drop > p.slip_drop_fraction * setpoint and drop >= p.slip_min_drop:
+            self._count("slips")
+            self._count("regrips")
+            self._target = min(setpoint * (1.0 + p.slip_margin), p.force_ceiling)
+            self._enter(
+                GraspState.SQUEEZING,
+                f"slip: force {force:.2f} N below {setpoint * (1.0 - p.slip_drop_fraction):.2f} N, "
+                f"re-grip to {self._setpoint():.2f} N",
+            )
+
+    def _step_releasing(self, inputs: GraspInputs, dt: float) -> None:
+        p = self.params
+        if self._phase is _Phase.UNLOCK:
+            result = self._unlock(inputs)
+            if result == _UNLOCK_WAIT:
+                return
+            if result == _UNLOCK_TIMEOUT:
+                self._count("brake_timeouts")
+                self._brake_free = True
+                self._reason = (
+                    f"brake still reports {inputs.brake_torque:.3f} N*m after release timeout: opening anyway"
+                )
+            self._phase = _Phase.ACTIVE
+            self._command = self._angle
+            self._stall.reset()
+        self._command = self._clamp_command(max(self._command - p.release_speed * dt, p.open_angle))
+        if abs(self._angle - p.open_angle) <= p.position_tolerance:
+            self._state = GraspState.OPEN
+            self._reason = "open"
+            self._command = p.open_angle
+            return
+        if self._stall.update(inputs.time, self._angle, self._command, True):
+            self._fault(
+                f"stall while opening: less than {p.stall_min_progress:g} rad of travel in "
+                f"{p.stall_window:g} s at {self._angle:.3f} rad",
+                "stalls",
+            )
+
+    def _step_fault(self) -> None:
+        self._command = self._fault_angle
+
+    # ------------------------------------------------------------------ output
+
+    def _output(self) -> GraspCommand:
+        p = self.params
+        state = self._state
+        if self._phase is not _Phase.ACTIVE or state in (GraspState.HOLDING, GraspState.FAULT):
+            speed = p.squeeze_speed_max
+        elif state is GraspState.CLOSING:
+            speed = p.close_speed
+        elif state is GraspState.SQUEEZING:
+            speed = p.squeeze_speed_max
+        else:
+            speed = p.release_speed
+        holding = state in (GraspState.SQUEEZING, GraspState.HOLDING, GraspState.FAULT)
+        return GraspCommand(
+            motor_target=self._command,
+            speed_limit=speed,
+            motor_enabled=self._motor_on or not self._brake_on,
+            brake_engaged=self._brake_on,
+            state=state,
+            reason=self._reason,
+            force_target=self._setpoint() if holding or state is GraspState.CLOSING else 0.0,
+            stiffness_estimate=self._estimator.estimate,
+            diagnostics=self.diagnostics,
+        )

@@ -1,0 +1,473 @@
+"""bag_recorder: record topics into a rosbag2 bag (rosbags library, MCAP by default, SQLite3 on request).
+
+Parameters (all settable with ``-p``; ``prosthesis record`` sets them from its flags):
+
+- ``output`` (string): bag directory, must not exist; default ``rosbag2_YYYY_MM_DD-HH_MM_SS``.
+- ``storage`` (``mcap`` | ``sqlite3``).
+- ``topics`` (string array): topics to record; relative names resolve in ``namespace``. Empty = the contract
+  topics in ``namespace`` plus ``/clock`` and ``/diagnostics`` (``prosthesis_control.bags.topics``).
+- ``all_topics`` (bool): record every topic discovered on the graph (hidden ``_``-topics excluded).
+- ``namespace`` (string): finger namespace; empty = this node's namespace.
+- ``queue_depth`` (int, 1000): KEEP_LAST depth of every subscription, so a lockstep burst of ~1000 msg/s per
+  topic is absorbed while the writer runs.
+- ``flush_interval`` (s, 0.5): the longest span of recording a SIGKILL can lose (see BagWriter).
+- ``verify_cdr`` (bool, false): decode every message with rosbags and count the ones it rejects (for
+  example a JointState with empty arrays: the CDR padding trap; publishers must fill every array).
+- ``executor`` (``events`` | ``single``): used by :func:`main`.
+
+Subscriptions are raw (``raw=True``): the CDR bytes DDS delivered go to the bag unchanged, so ROS 2 and
+rosbags read exactly what was published. Each subscription adapts to the offered QoS like rosbag2: RELIABLE
+unless some publisher is best-effort, TRANSIENT_LOCAL only if every publisher is; it is recreated when the
+publishers change. The offered QoS profiles are stored with the topic, which is added to the bag on its
+first message (so the profiles of the publishers that sent it are known).
+
+Timestamps: like rosbag2, the bag stores the receive time, read from this node's clock: wall time by
+default, simulation time (``/clock``) with ``use_sim_time:=true``, which makes lockstep bags repeatable
+(a message handled before the ``/clock`` tick of its own step carries the previous step's time).
+
+Losses: rclpy reports DDS-level losses through the ``message_lost`` event; they, write errors and rejected
+CDR are counted, published on ``/diagnostics`` (WARN when non-zero) and printed in the closing summary line.
+SIGINT and SIGTERM (rclpy's handlers shut the context down) end the spin; the bag is closed in ``finally``.
+"""
+
+from __future__ import annotations
+
+import gc
+import importlib
+import signal
+import sqlite3
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from datetime import datetime
+from functools import partial
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
+from rclpy.duration import Duration
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
+from rclpy.task import Future
+from rclpy.utilities import ok, try_shutdown
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+from prosthesis_control.bags.reader import cdr_decodes
+from prosthesis_control.bags.topics import default_topics, msgtype_for, resolve_name
+from prosthesis_control.bags.writer import DEFAULT_FLUSH_INTERVAL, BagWriter, BagWriterError, check_storage
+
+
+def import_message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Type`` (``sensor_msgs/msg/JointState``)."""
+    parts = msgtype.split("/")
+    if len(parts) != 3 or not all(parts):
+        msg = f"message type {msgtype!r} must look like pkg/msg/Type"
+        raise ValueError(msg)
+    module = importlib.import_module(f"{parts[0]}.{parts[1]}")
+    return getattr(module, parts[2])
+
+
+def _qos_time(duration: Duration) -> QosTime:
+    ns = duration.nanoseconds
+    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+
+def to_rosbags_qos(profile: QoSProfile) -> Qos:
+    """rclpy QoSProfile -> rosbags Qos (what metadata.yaml stores as offered_qos_profiles)."""
+    return Qos(
+        history=QosHistory.__members__.get(profile.history.name, QosHistory.UNKNOWN),
+        depth=int(profile.depth),
+        reliability=QosReliability.__members__.get(profile.reliability.name, QosReliability.UNKNOWN),
+        durability=QosDurability.__members__.get(profile.durability.name, QosDurability.UNKNOWN),
+        deadline=_qos_time(profile.deadline),
+        lifespan=_qos_time(profile.lifespan),
+        liveliness=QosLiveliness.__members__.get(profile.liveliness.name, QosLiveliness.UNKNOWN),
+        liveliness_lease_duration=_qos_time(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
+
+
+def default_bag_name() -> str:
+    return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+@dataclass
+class _TopicSub:
+    msgtype: str
+    subscription: Subscription
+    reliable: bool
+    transient_local: bool
+    offered: list[Qos]
+
+
+@dataclass
+class RecorderCounts:
+    received: int = 0
+    lost: int = 0
+    write_errors: int = 0
+    undecodable: int = 0
+
+
+class BagRecorder(Node):
+    """The recorder node; constructible in-process: ``BagRecorder(output="run1", storage="mcap")``."""
+
+    def __init__(
+        self,
+        *,
+        output: str | None = None,
+        storage: str | None = None,
+        topics: Sequence[str] | None = None,
+        all_topics: bool | None = None,
+        namespace: str | None = None,
+        node_name: str = "bag_recorder",
+        **kwargs: Any,
+    ) -> None:
+        overrides: list[Parameter] = list(kwargs.pop("parameter_overrides", []) or [])
+        given: dict[str, Any] = {
+            "output": output,
+            "storage": storage,
+            "topics": list(topics) if topics else None,
+            "all_topics": all_topics,
+            "namespace": namespace,
+        }
+        overrides += [Parameter(name, value=value) for name, value in given.items() if value is not None]
+        super().__init__(node_name, parameter_overrides=overrides, **kwargs)
+
+        def declare(name: str, default: Any, description: str, dynamic: bool = False) -> Any:
+            desc = ParameterDescriptor(description=description, dynamic_typing=dynamic)
+            return self.declare_parameter(name, default, desc).value
+
+        out = str(declare("output", "", "bag directory to create (default rosbag2_<date>)")) or default_bag_name()
+        self.storage = check_storage(str(declare("storage", "mcap", "mcap or sqlite3")))
+        topic_list = [str(t) for t in (declare("topics", [], "topics to record (empty: contract)", True) or [])]
+        self.all_topics = bool(declare("all_topics", False, "record every discovered topic"))
+        ns = str(declare("namespace", "", "finger namespace (empty: node namespace)")) or self.get_namespace()
+        self.namespace = ns
+        self.queue_depth = int(declare("queue_depth", 1000, "KEEP_LAST depth of each subscription"))
+        flush_interval = float(declare("flush_interval", DEFAULT_FLUSH_INTERVAL, "max seconds lost on a crash"))
+        self.verify_cdr = bool(declare("verify_cdr", False, "decode every message with rosbags and count failures"))
+        self.executor_kind = str(declare("executor", "events", "events or single (used by main)"))
+        discovery_period = float(declare("discovery_period", 0.5, "seconds between graph scans"))
+        diagnostics_period = float(declare("diagnostics_period", 1.0, "seconds between /diagnostics"))
+
+        use_sim_time = str(bool(self.get_parameter("use_sim_time").value)).lower()
+        self.counts = RecorderCounts()
+        self.lost_by_topic: dict[str, int] = {}
+        self.undecodable_by_topic: dict[str, int] = {}
+        self._subs: dict[str, _TopicSub] = {}
+        self._closed = False
+        # executor thread -> writer thread: (topic, stamp, data, offered QoS for a topic's first message)
+        self._queue: deque[tuple[str, int, bytes, list[Qos] | None]] = deque()
+        self._announced: set[str] = set()
+        self.max_backlog = 0
+        self._stop_writer = threading.Event()
+        # the bag is opened, written and closed in the writer thread (SQLite connections are per thread)
+        self._writer_ready = threading.Event()
+        self._writer_error: BaseException | None = None
+        self._writer_thread = threading.Thread(
+            target=self._write_loop,
+            args=(out, flush_interval, {"prosthesis_stack.timestamps": "receive time, node clock",
+                                        "prosthesis_stack.use_sim_time": use_sim_time}),
+            name="bag_writer",
+            daemon=True,
+        )
+        self._writer_thread.start()
+        self._writer_ready.wait()
+        if self._writer_error is not None:
+            raise self._writer_error
+        self._started = time.monotonic()
+
+        if self.all_topics:
+            self._wanted: dict[str, str | None] = {}
+        elif topic_list:
+            self._wanted = {
+                (full := resolve_name(t, ns)): msgtype_for(full, ns) for t in topic_list
+            }
+        else:
+            self._wanted = dict(default_topics(ns))
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._scan()
+        self.create_timer(discovery_period, self._scan, clock=steady)
+        self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(
+            f"recording {'all topics' if self.all_topics else f'{len(self._wanted)} topics'} "
+            f"into {self.writer.path} ({self.storage})"
+        )
+
+    # -- discovery and subscriptions -----------------------------------------------------------------------
+
+    def _offered(self, topic: str) -> list[QoSProfile]:
+        return [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+
+    def _scan(self) -> None:
+        if self._closed:
+            return
+        graph = dict(self.get_topic_names_and_types())
+        if self.all_topics:
+            for name, types in graph.items():
+                if name not in self._wanted and types and not any(p.startswith("_") for p in name.split("/")):
+                    self._wanted[name] = types[0]
+        for topic, msgtype in list(self._wanted.items()):
+            if msgtype is None:
+                found = graph.get(topic)
+                if not found:
+                    continue
+                msgtype = self._wanted[topic] = found[0]
+            self._subscribe(topic, msgtype)
+
+    def _subscribe(self, topic: str, msgtype: str) -> None:
+        offered = self._offered(topic)
+        reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+        transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+        current = self._subs.get(topic)
+        if current is not None and (current.reliable, current.transient_local) == (reliable, transient):
+            if offered:  # cached here so the first message does not wait for a graph query
+                current.offered = [to_rosbags_qos(p) for p in offered]
+            return
+        try:
+            msg_class = import_message_class(msgtype)
+        except (ImportError, AttributeError, ValueError) as err:
+            self.get_logger().warning(f"cannot record {topic}: no Python message class for {msgtype} ({err})")
+            self._wanted.pop(topic, None)
+            return
+        if current is not None:
+            self.destroy_subscription(current.subscription)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=self.queue_depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+        )
+        events = SubscriptionEventCallbacks(message_lost=partial(self._on_lost, topic))
+        on_message = partial(self._on_message, topic)
+        try:
+            sub = self.create_subscription(msg_class, topic, on_message, qos, raw=True, event_callbacks=events)
+        except Exception:  # an rmw without the message_lost event: record without it
+            sub = self.create_subscription(msg_class, topic, on_message, qos, raw=True)
+        self._subs[topic] = _TopicSub(msgtype, sub, reliable, transient, [to_rosbags_qos(p) for p in offered])
+
+    # -- messages ------------------------------------------------------------------------------------------
+
+    def _on_lost(self, topic: str, info: QoSMessageLostInfo) -> None:
+        change = int(info.total_count_change)
+        self.counts.lost += change
+        self.lost_by_topic[topic] = self.lost_by_topic.get(topic, 0) + change
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        """Executor thread: stamp and queue; the writer thread does the rest (a slow disk never stalls takes)."""
+        if self._closed:
+            return
+        self.counts.received += 1
+        stamp = self.get_clock().now().nanoseconds
+        if topic not in self._announced:
+            self._announced.add(topic)
+            self._queue.append((topic, -1, b"", self._subs[topic].offered))
+        self._queue.append((topic, stamp, data, None))
+        depth = len(self._queue)
+        if depth > self.max_backlog:
+            self.max_backlog = depth
+
+    def _write_loop(self, out: str, flush_interval: float, custom: dict[str, str]) -> None:
+        """Writer thread: open the bag, drain the queue into it, flush every flush_interval, close it."""
+        try:
+            self.writer = BagWriter(out, self.storage, flush_interval=flush_interval)
+            for key, value in custom.items():
+                self.writer.set_custom_data(key, value)
+        except BaseException as err:
+            self._writer_error = err
+            return
+        finally:
+            self._writer_ready.set()
+        while True:
+            stopping = self._stop_writer.wait(0.005)
+            self._drain()
+            if stopping:
+                break
+            try:
+                self.writer.flush_if_due()
+            except (BagWriterError, OSError, sqlite3.Error) as err:
+                self.counts.write_errors += 1
+                self.get_logger().error(f"cannot flush {self.writer.path}: {err}")
+        try:
+            self.writer.close()
+        except BaseException as err:
+            self._writer_error = err
+
+    def _drain(self) -> None:
+        queue = self._queue
+        while queue:
+            topic, stamp, data, qos = queue.popleft()
+            msgtype = self._subs[topic].msgtype
+            try:
+                if qos is not None:
+                    if not self.writer.has_topic(topic):
+                        # no publisher was known when subscribing: ask the graph now, off the executor thread
+                        offered = qos or [to_rosbags_qos(p) for p in self._offered(topic)]
+                        self.writer.add_topic(topic, msgtype, offered)
+                    continue
+                self.writer.write(topic, stamp, data)
+            except (BagWriterError, OSError, sqlite3.Error) as err:
+                self.counts.write_errors += 1
+                if self.counts.write_errors == 1:
+                    self.get_logger().error(f"cannot write {topic}: {err}")
+                continue
+            if self.verify_cdr and not cdr_decodes(data, msgtype):
+                self.counts.undecodable += 1
+                self.undecodable_by_topic[topic] = self.undecodable_by_topic.get(topic, 0) + 1
+
+    # -- reporting -----------------------------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        if self._closed:
+            return
+        c = self.counts
+        bad = c.lost or c.write_errors or c.undecodable
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if bad else DiagnosticStatus.OK,
+            name=f"{self.get_fully_qualified_name()}: recorder",
+            message="messages lost or rejected" if bad else "recording",
+            hardware_id="",
+            values=[
+                KeyValue(key=k, value=str(v))
+                for k, v in (
+                    ("bag", str(self.writer.path)),
+                    ("storage", self.storage),
+                    ("topics", len(self.writer.topics)),
+                    ("messages_written", self.writer.message_count),
+                    ("messages_lost", c.lost),
+                    ("write_errors", c.write_errors),
+                    ("max_backlog", self.max_backlog),
+                    ("undecodable", c.undecodable),
+                )
+            ],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    def summary_line(self) -> str:
+        c = self.counts
+        return (
+            f"bag_recorder: {self.writer.message_count} messages on {len(self.writer.topics)} topics "
+            f"in {time.monotonic() - self._started:.1f} s -> {self.writer.path} ({self.storage}); "
+            f"lost {c.lost}, write errors {c.write_errors}, undecodable {c.undecodable}"
+        )
+
+    @property
+    def subscribed_topics(self) -> dict[str, str]:
+        return {t: s.msgtype for t, s in self._subs.items()}
+
+    def close(self) -> None:
+        """Stop recording and close the bag (summary, index, metadata.yaml). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._stop_writer.set()
+        self._writer_thread.join()
+        if self._writer_error is not None:
+            raise self._writer_error
+        if self.counts.lost:
+            self.get_logger().warning(f"messages lost per topic (rmw message_lost events): {self.lost_by_topic}")
+
+
+def make_executor(kind: str) -> Any:
+    """``events`` (rclpy.experimental.EventsExecutor, the default) or ``single`` (SingleThreadedExecutor)."""
+    if kind == "events":
+        from rclpy.experimental.events_executor import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        return SingleThreadedExecutor()
+    msg = f"executor = {kind!r} must be events or single"
+    raise ValueError(msg)
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (see :func:`install_stop_handlers`) or by a duration timer."""
+
+    def __init__(self) -> None:
+        self.stopped = False
+        self.signal: int | None = None
+
+    def __call__(self, signum: int = 0, frame: object = None) -> None:
+        self.stopped = True
+        self.signal = signum or None
+
+
+def install_stop_handlers(handler: Callable[[int, Any], None]) -> None:
+    """SIGINT and SIGTERM call ``handler`` (main thread only; elsewhere the caller stops the spin itself)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGTERM, handler)
+
+
+def spin_until(executor: Any, flag: StopFlag, context_ok: Any = ok, slice_s: float = 0.1) -> None:
+    """Spin in slices of ``slice_s`` so Python signal handlers run between them (the EventsExecutor does not
+    return on its own when rclpy's signal handler shuts the context down)."""
+    never = Future()
+    while not flag.stopped and context_ok():
+        executor.spin_until_future_complete(never, timeout_sec=slice_s)
+
+
+def spin_recorder(recorder: BagRecorder, flag: StopFlag, duration: float | None = None) -> None:
+    """Spin until ``flag`` is set (signals) or ``duration`` wall seconds have passed."""
+    executor = make_executor(recorder.executor_kind)
+    executor.add_node(recorder)
+    if duration is not None:
+        recorder.create_timer(duration, flag, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        spin_until(executor, flag)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.remove_node(recorder)
+        executor.shutdown()
+
+
+def run(args: Sequence[str] | None = None, duration: float | None = None, **recorder_kwargs: Any) -> int:
+    """Init rclpy, record until SIGINT/SIGTERM or ``duration``, close the bag; 0 on success, 2 when the bag
+    cannot be written."""
+    flag = StopFlag()
+    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    install_stop_handlers(flag)
+    recorder: BagRecorder | None = None
+    try:
+        recorder = BagRecorder(**recorder_kwargs)
+        gc.freeze()  # start-up objects leave the collector's view: shorter pauses while recording
+        spin_recorder(recorder, flag, duration)
+        return 0
+    except (BagWriterError, ValueError) as err:
+        print(f"bag_recorder: error: {err}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if recorder is not None:
+            try:
+                recorder.close()
+                print(recorder.summary_line(), flush=True)
+            except BagWriterError as err:
+                print(f"bag_recorder: error: {err}", file=sys.stderr)
+            recorder.destroy_node()
+        try_shutdown()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run(sys.argv if argv is None else argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""Contact between the fingertip pad and the grasped object (section 4's "interaction with the object").
+
+- Geometry: the object is a cylinder (axis +z, infinite length) or a sphere with its centre at ``position``
+  in the palm frame; the fingertip is a pad sphere of radius ``pad_radius`` centred at the distal tip point.
+  Only the pad touches: contact of the other phalanges with the object is not modelled.
+- Normal force (Hunt-Crossley): ``f_n = k x^n (1 + d xdot)`` for penetration ``x > 0`` and penetration rate
+  ``xdot``, clamped at zero so the object never pulls the finger (no adhesion).
+- Tangential force: an elastic bristle (stiffness ``tangential_stiffness``, damping ``tangential_damping``)
+  sticks the pad to the surface; when its force would exceed ``friction_coefficient * f_n`` the bristle is
+  cut back to the friction cone and the pad slips (Coulomb friction with stiction). Friction acts along the
+  in-plane tangent ``t = e_z x n``; for a sphere off the finger plane the out-of-plane tangential component is
+  frictionless.
+
+Presets (REFERENCE.md section 4) live in ``config/objects.yaml`` and load with :func:`object_preset`.
+Stiffness values there are nominal ``N/mm`` at 1 mm penetration; ``contact_stiffness`` is the SI constant of
+the power law, ``k = k_nominal * (1 mm)^(1 - n)`` [N/m^n].
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from prosthesis_sim.errors import ConfigError
+from prosthesis_sim.params import from_mapping, param, positive, require, validate
+
+SHAPES = ("cylinder", "sphere")
+
+
+@dataclass(frozen=True)
+class ObjectParams:
+    """A grasped object: shape, place in the palm frame and contact law."""
+
+    name: str = param("rigid_padded", "preset name this object came from")
+    shape: str = param("cylinder", "object shape (cylinder axis +z)", choices=SHAPES)
+    radius: float = positive(0.030, "cylinder or sphere radius", "m", 1.0)
+    position: tuple[float, ...] = param((-0.002, 0.058, 0.0), "object centre in the palm frame", "m")
+    contact_stiffness: float = positive(1.0e4, "Hunt-Crossley stiffness k (units N/m^n)", "N/m^n")
+    contact_exponent: float = param(1.0, "Hunt-Crossley exponent n", "", 1.0, 3.0)
+    contact_damping: float = param(0.5, "Hunt-Crossley damping d", "s/m", 0.0, 100.0)
+    friction_coefficient: float = param(0.8, "Coulomb friction coefficient pad/object", "", 0.0, 3.0)
+    tangential_stiffness: float = positive(2.0e4, "stiction bristle stiffness", "N/m")
+    tangential_damping: float = param(5.0, "stiction bristle damping", "N*s/m", 0.0)
+    mass: float = param(0.3, "object mass (for holding studies)", "kg", 0.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        require(
+            len(self.position) in (2, 3), "position", list(self.position), "[x, y] or [x, y, z] in the palm frame", "m"
+        )
+
+    @property
+    def center(self) -> tuple[float, float, float]:
+        p = self.position
+        return (float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0)
+
+
+def hunt_crossley(stiffness: float, exponent: float, damping: float, depth: float, depth_rate: float) -> float:
+    """Hunt-Crossley normal force ``k x^n (1 + d xdot)`` [N], never negative (zero out of contact)."""
+    if depth <= 0.0:
+        return 0.0
+    force = stiffness * depth**exponent * (1.0 + damping * depth_rate)
+    return force if force > 0.0 else 0.0
+
+
+def hunt_crossley_potential(stiffness: float, exponent: float, depth: float) -> float:
+    """Elastic energy stored by the Hunt-Crossley spring, ``k x^(n+1) / (n+1)`` [J]."""
+    if depth <= 0.0:
+        return 0.0
+    return float(stiffness * depth ** (exponent + 1.0) / (exponent + 1.0))
+
+
+def penetration(
+    obj: ObjectParams, pad_center: tuple[float, float, float], pad_radius: float
+) -> tuple[float, tuple[float, float, float]]:
+    """Penetration depth [m] (> 0 in contact) and unit normal from the object toward the pad centre."""
+    cx, cy, cz = obj.center
+    dx, dy = pad_center[0] - cx, pad_center[1] - cy
+    dz = 0.0 if obj.shape == "cylinder" else pad_center[2] - cz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if dist < 1e-12:
+        return obj.radius + pad_radius, (0.0, -1.0, 0.0)
+    return obj.radius + pad_radius - dist, (dx / dist, dy / dist, dz / dist)
+
+
+def bristle_update(
+    displacement: float, force_limit: float, stiffness: float
+) -> tuple[float, bool]:
+    """Cut the stiction bristle back to the friction cone: returns (displacement, slipping).
+
+    ``|k z| <= mu f_n`` while sticking; when the demand exceeds it the bristle is held on the cone and the
+    pad slides (Coulomb friction with stiction, no velocity dead band, so no chatter).
+    """
+    limit = force_limit / stiffness
+    if displacement > limit:
+        return limit, True
+    if displacement < -limit:
+        return -limit, True
+    return displacement, False
+
+
+def tangential_force(
+    displacement: float, slip_rate: float, force_limit: float, stiffness: float, damping: float
+) -> float:
+    """Bristle force on the pad along the tangent ``-(k z + c zdot)``, clamped to ``|f_t| <= mu f_n``."""
+    f = -(stiffness * displacement + damping * slip_rate)
+    if f > force_limit:
+        return force_limit
+    if f < -force_limit:
+        return -force_limit
+    return f
+
+
+# --- presets ----------------------------------------------------------------------------------------
+
+
+def config_dir() -> Path:
+    """The package's ``config/`` folder: the source tree, else ``share/prosthesis_stack/config``."""
+    here = Path(__file__).resolve().parents[2] / "config"
+    if here.is_dir():
+        return here
+    return Path(sys.prefix) / "share" / "prosthesis_stack" / "config"
+
+
+def load_presets(path: Path | None = None) -> dict[str, dict[str, Any]]:
+    """Object presets from ``config/objects.yaml`` (section ``objects:``), SI values by field name."""
+    file = path if path is not None else config_dir() / "objects.yaml"
+    try:
+        data = yaml.safe_load(file.read_text())
+    except OSError as exc:
+        raise ConfigError(f"cannot read object presets {file}: {exc}; reinstall the package or pass a path") from exc
+    if not isinstance(data, Mapping) or not isinstance(data.get("objects"), Mapping):
+        raise ConfigError(f"{file}: expected a top-level 'objects:' mapping of preset name -> fields")
+    presets: dict[str, dict[str, Any]] = {}
+    for name, fields in data["objects"].items():
+        if not isinstance(fields, Mapping):
+            raise ConfigError(f"{file}: preset {name!r} must be a mapping of ObjectParams fields")
+        presets[str(name)] = dict(fields)
+    return presets
+
+
+def object_preset(name: str, path: Path | None = None, **overrides: Any) -> ObjectParams:
+    """The object preset ``name`` from ``config/objects.yaml``, with field overrides (validated)."""
+    presets = load_presets(path)
+    if name not in presets:
+        raise ConfigError(f"unknown object preset {name!r}; known presets: {', '.join(sorted(presets))}")
+    values = {"name": name, **presets[name], **overrides}
+    return from_mapping(ObjectParams, values)

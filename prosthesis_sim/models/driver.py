@@ -1,0 +1,145 @@
+"""Stepper driver electronics: step generator, micro-stepping current references, chopper (paper eq. 1 inputs).
+
+The driver turns a position command into the two phase-current references of eq. (1) and, through a
+constant-current chopper, into the phase voltages ``V_gA``, ``V_gB``.
+
+- Step generator (:class:`StepGenerator`): moves the commanded rotor angle toward ``command(target,
+  speed_limit)`` with a trapezoidal velocity profile limited by the driver's own ``max_speed`` and
+  ``max_acceleration``, whatever it is told (NaN/inf commands are ignored).
+- Micro-stepping (:func:`current_references`): the commanded angle is quantised to micro-steps of
+  ``(pi/2)/(Nr*microsteps)``; micro-step ``k`` has electrical angle ``phi = k*pi/(2*microsteps)`` and references
+  ``i_a = I cos(phi)``, ``i_b = I sin(phi)`` (sine/cosine table, as A4988/DRV8825/TMC drivers). With
+  ``microsteps = 1`` this is one-phase-on (wave) full stepping, ``2`` is half stepping.
+- Chopper, ``chopper = "averaged"`` (default): an ideal current regulator averaged over the PWM period. It applies
+  ``v = R i_ref + (L/tau)(i_ref - i) + (M/tau)(i_ref' - i') + e`` (``e`` the phase back-EMF, ``'`` the other
+  phase), clamped to ``+-supply_voltage``: while it has voltage headroom every phase current follows its
+  reference with the first-order time constant ``tau = current_loop_time_constant``; at speed the clamp makes the
+  available current, hence torque, fall with speed (``V = sqrt((I R + V_bemf)^2 + (2 pi f L I)^2)``).
+  A hysteresis chopper reaches its reference the same way as long as the supply allows, so this is the
+  averaged behaviour of an A4988-class driver.
+- ``chopper = "pwm"``: the same regulator law sampled once per PWM period, applied as a unipolar (slow-decay)
+  pulse of ``+-supply_voltage`` for the duty fraction ``|v|/supply_voltage`` and 0 V for the rest of the period,
+  so the current ripple is resolved.
+- Disabled (``set_enabled(False)``): the bridge is off; a phase still carrying current decays through the
+  freewheel diodes against the supply (``v = -supply_voltage*sign(i)``) and stays at exactly zero once it
+  reaches zero (de-energised coils carry no current).
+
+``gear_ratio`` is only carried here (the rod kinematics use it elsewhere).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from prosthesis_sim.params import param, positive, require, validate
+
+#: micro-step resolutions the driver accepts (A4988 up to 1/16, DRV8825 1/32)
+MICROSTEP_CHOICES: tuple[int, ...] = (1, 2, 4, 8, 16, 32)
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """Driver electronics and motion limits of the ``stepper_driver`` node (ROS parameter names)."""
+
+    supply_voltage: float = positive(24.0, "bridge supply voltage; phase voltage saturates at +-this", "V", 1000.0)
+    current_limit: float = positive(1.5, "phase current amplitude the chopper regulates to", "A", 100.0)
+    microsteps: int = param(16, "micro-steps per full step (1, 2, 4, 8, 16 or 32)", "", 1, 32)
+    gear_ratio: float = positive(1.0, "motor turns per gear output turn (carried for the rod kinematics)", "", 1e4)
+    max_speed: float = positive(60.0, "driver's rotor speed limit of the step generator", "rad/s", 1e5)
+    max_acceleration: float = positive(3000.0, "driver's rotor acceleration limit of the step generator",
+                                       "rad/s^2", 1e8)
+    chopper: str = param("averaged", "chopper model: averaged current loop or PWM-resolved",
+                         choices=("averaged", "pwm"))
+    current_loop_time_constant: float = positive(100e-6, "closed-loop time constant of the averaged current loop",
+                                                 "s", 1.0)
+    pwm_frequency: float = positive(20e3, "chopper PWM frequency (chopper = pwm)", "Hz", 1e7)
+    substep: float = positive(70e-6, "largest internal integration sub-step (15 per 1 ms)", "s", 1e-2)
+    solver: str = param("direct", "sin/cos evaluation of eq. (1): direct, or recurrent approximation eq. (2)",
+                        choices=("direct", "recurrent"))
+
+    def __post_init__(self) -> None:
+        validate(self)
+        require(isinstance(self.microsteps, int) and self.microsteps in MICROSTEP_CHOICES, "microsteps",
+                self.microsteps, "must be one of " + ", ".join(str(m) for m in MICROSTEP_CHOICES))
+        require(self.substep <= self.current_loop_time_constant * (1.0 + 1e-9), "substep", self.substep,
+                f"must not exceed the current_loop_time_constant = {self.current_loop_time_constant:g} s "
+                "(the averaged current loop is the stiffest mode of the integrator)", "s")
+
+
+def microstep_angle(rotor_teeth: int, microsteps: int) -> float:
+    """Rotor angle of one micro-step [rad]: a full step ``(pi/2)/Nr`` divided by ``microsteps``."""
+    return 0.5 * math.pi / (rotor_teeth * microsteps)
+
+
+def microstep_index(angle: float, rotor_teeth: int, microsteps: int) -> int:
+    """Index of the micro-step nearest to the rotor angle ``angle`` [rad]."""
+    return round(angle / microstep_angle(rotor_teeth, microsteps))
+
+
+def current_references(index: int, microsteps: int, current: float) -> tuple[float, float]:
+    """Phase current references ``(i_a, i_b)`` [A] of micro-step ``index`` (sine/cosine table).
+
+    Micro-step 0 is ``(I, 0)`` (holds ``theta = 0``), micro-step ``microsteps`` is ``(0, I)`` (one full step on).
+    """
+    q, r = divmod(index, 4 * microsteps)
+    del q
+    phi = r * (0.5 * math.pi / microsteps)
+    if r % microsteps == 0:  # exact table values at full-step positions
+        k = r // microsteps
+        return ((current, 0.0), (0.0, current), (-current, 0.0), (0.0, -current))[k]
+    return current * math.cos(phi), current * math.sin(phi)
+
+
+class StepGenerator:
+    """Trapezoidal position profile toward the latest valid command, within the driver's own limits.
+
+    ``position`` and ``velocity`` are the commanded rotor angle [rad] and its rate [rad/s].
+    """
+
+    def __init__(self, max_speed: float, max_acceleration: float, position: float = 0.0) -> None:
+        self.max_speed = max_speed
+        self.max_acceleration = max_acceleration
+        self.position = position
+        self.velocity = 0.0
+        self.target = position
+        self.speed_limit = max_speed
+        self.rejected = 0
+
+    def command(self, target: float, speed_limit: float | None = None) -> bool:
+        """Set the target rotor angle [rad] and optional speed limit [rad/s]; returns False if ignored.
+
+        Non-finite targets and non-finite or non-positive speed limits are ignored (counted in ``rejected``);
+        the speed limit is clamped to the driver's ``max_speed``.
+        """
+        if not math.isfinite(target):
+            self.rejected += 1
+            return False
+        if speed_limit is not None and (not math.isfinite(speed_limit) or speed_limit <= 0.0):
+            self.rejected += 1
+            return False
+        self.target = float(target)
+        self.speed_limit = self.max_speed if speed_limit is None else min(float(speed_limit), self.max_speed)
+        return True
+
+    def update(self, h: float) -> float:
+        """Advance the profile by ``h`` [s] and return the new commanded position [rad].
+
+        Velocity changes by at most ``max_acceleration*h`` per call and the position moves by ``v*h``; the
+        braking curve is the discrete one (from ``v = a h k`` the steps cover ``a h^2 k(k+1)/2``), so the profile
+        lands on the target without overshoot.
+        """
+        error = self.target - self.position
+        v = self.velocity
+        dv = self.max_acceleration * h
+        if abs(error) <= dv * h and abs(v) <= dv:
+            self.position = self.target  # lands on the target, at rest
+            self.velocity = 0.0
+            return self.position
+        # largest speed from which a deceleration of dv per step still stops within |error|
+        v_stop = dv * (math.sqrt(0.25 + 2.0 * abs(error) / (dv * h)) - 0.5)
+        v_des = math.copysign(min(self.speed_limit, v_stop), error)
+        v_new = min(max(v_des, v - dv), v + dv)
+        self.position += v_new * h
+        self.velocity = v_new
+        return self.position

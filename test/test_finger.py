@@ -1,0 +1,130 @@
+"""FingerSide: rest, energy, statics by virtual work, load torque on the motor, closing time, determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from prosthesis_sim.models.contact import object_preset
+from prosthesis_sim.models.finger import FingerParams, FingerSide, object_for
+from prosthesis_sim.params import replace
+
+FINGER = FingerParams()
+MOTOR_SPEED = 2 * math.pi * 5.0  # NEMA 17 at ~5 rev/s with ~0.2 N m available
+
+
+def test_finger_at_rest_with_drive_at_zero_stays_at_initial_angles() -> None:
+    side = FingerSide(FINGER, object_for(FINGER))
+    for _ in range(200):
+        state = side.advance(1e-3, 0.0, 0.0)
+    assert state.positions == FINGER.initial_angles, "the return spring holds the finger on its rest stop"
+    assert state.velocities == (0.0, 0.0, 0.0) and state.rod_force == 0.0 and not state.in_contact
+
+
+def test_free_swing_conserves_energy_without_friction_and_damping() -> None:
+    finger = replace(
+        FINGER,
+        rod_damping=0.0,
+        joint_damping=(0.0, 0.0, 0.0),
+        joint_friction=(0.0, 0.0, 0.0),
+    )
+    far = object_preset("rigid", position=(1.0, 1.0, 0.0))
+    side = FingerSide(finger, far)
+    q_mid = FINGER.initial_angles[0] + 0.35
+    x_hold = side.kinematics.rod_displacement(q_mid)
+    side.reset(q1=q_mid + 0.08, x_drive=x_hold)
+    e0 = side.energy()
+    energies, angles = [], []
+    for _ in range(500):
+        state = side.advance(1e-3, x_hold, 0.0)
+        energies.append(side.energy())
+        angles.append(state.positions[0])
+    assert max(angles) - min(angles) > 0.1, "the finger really swings (not resting on a stop)"
+    assert min(angles) > side.kinematics.q1_min, "the swing stays off the rest stop (an inelastic clamp)"
+    drift = max(abs(e - e0) for e in energies) / e0
+    assert drift < 0.005, f"rod + return spring + inertia are conservative: drift {drift:.2e} over 0.5 s"
+
+
+def _settle_in_contact(x_drive: float, mu: float = 0.0) -> FingerSide:
+    side = FingerSide(FINGER, object_preset("rigid_padded", friction_coefficient=mu))
+    for _ in range(800):
+        side.advance(1e-3, x_drive, 0.0)
+    return side
+
+
+def test_static_grip_balances_rod_torque_and_fingertip_force_by_virtual_work() -> None:
+    side = _settle_in_contact(0.0035)
+    s = side.state
+    assert s.in_contact and abs(s.velocities[0]) < 1e-6, "held drive, damped: the grip comes to rest"
+    kin = side.kinematics
+    q1 = s.positions[0]
+    dp = kin.fingertip_velocity_per_q1(q1)
+    rod_torque = s.rod_force * kin.rod_lever(q1)
+    contact_on_finger = -np.asarray(s.contact_force)
+    expected = -(contact_on_finger @ dp) - kin.spring_torque_reduced(q1)
+    assert math.isclose(rod_torque, expected, rel_tol=5e-3), (
+        "virtual work: F_rod ds = F_tip . dx_tip + spring work at a static grip"
+    )
+    jc_sum = float(np.dot(FINGER.coupling_ratios, s.efforts))
+    assert math.isclose(jc_sum, rod_torque, rel_tol=5e-3), "the rods' joint torques add up to the drive-rod torque"
+
+
+def test_motor_load_torque_maps_back_to_the_fingertip_force() -> None:
+    side = _settle_in_contact(0.0035)
+    s = side.state
+    assert math.isclose(s.motor_load_torque, -s.rod_force * FINGER.pulley_radius / FINGER.gear_ratio)
+    shaft = -s.motor_load_torque  # the motor must hold this (closing sense)
+    force = side.kinematics.fingertip_force_from_shaft_torque(shaft, s.positions[0], s.contact_normal)
+    assert math.isclose(force, s.normal_force, rel_tol=5e-3), (
+        "tau_shaft * dtheta/dx_tip (less the return springs) must equal the measured normal force"
+    )
+
+
+def test_contact_force_is_never_negative_through_close_squeeze_and_release() -> None:
+    side = FingerSide(FINGER, object_preset("rigid"))
+    v = MOTOR_SPEED * FINGER.pulley_radius / FINGER.gear_ratio
+    x = 0.0
+    for i in range(1400):
+        vd = v if i < 900 else -2 * v
+        s = side.advance(1e-3, x, vd)
+        x += vd * 1e-3
+        assert s.normal_force >= 0.0, "contact pushes only"
+        assert np.dot(s.contact_force, s.contact_normal) <= 1e-12, "the pad pushes the object away from itself"
+
+
+def test_closing_from_rest_reaches_the_default_object_within_0_8_s() -> None:
+    side = FingerSide(FINGER, object_for(FINGER))
+    v = MOTOR_SPEED * FINGER.pulley_radius / FINGER.gear_ratio
+    t_contact = None
+    for i in range(800):
+        if side.advance(1e-3, v * i * 1e-3, v).in_contact:
+            t_contact = side.time
+            break
+    assert t_contact is not None and t_contact <= 0.8, "i-limb-class closing: rest to contact in <= 0.8 s"
+    rest_tip = side.kinematics.fingertip(FINGER.initial_angles[0])
+    travel = np.linalg.norm(np.asarray(side.state.fingertip_position) - rest_tip)
+    assert 0.02 < travel < 0.08, f"fingertip travel {travel * 1000:.0f} mm to contact: a few cm"
+
+
+def test_nema17_squeezes_at_least_60_n_through_the_transmission() -> None:
+    kin = FingerSide(FINGER, object_for(FINGER)).kinematics
+    force = kin.fingertip_force_from_shaft_torque(0.2, math.radians(39.0))
+    assert force >= 60.0, f"0.2 N m at ~5 rev/s must give >= 60 N at the fingertip, got {force:.0f} N"
+
+
+def test_advance_is_deterministic_and_exact_in_time() -> None:
+    runs = []
+    for _ in range(2):
+        side = FingerSide(FINGER, object_preset("rigid"))
+        for i in range(600):
+            s = side.advance(1e-3, 2e-5 * i, 2e-2)
+        runs.append(s)
+    assert runs[0] == runs[1], "same inputs give bit-identical outputs (lockstep)"
+    assert math.isclose(runs[0].time, 0.6, rel_tol=1e-12)
+
+
+def test_state_reports_one_entry_per_joint() -> None:
+    s = FingerSide(FINGER, object_for(FINGER)).advance(1e-3, 1e-4, 0.0)
+    assert s.joint_names == ("mcp", "pip", "dip")
+    assert len(s.positions) == len(s.velocities) == len(s.efforts) == 3

@@ -1,0 +1,221 @@
+"""Stepper motor physics (eq. 1): equilibria, holding torque, energy, pull-out, voltage limit, brake friction."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from prosthesis_sim.errors import ConfigError, ParameterError
+from prosthesis_sim.models.driver import DriverParams
+from prosthesis_sim.models.stepper import (
+    StepperDrive,
+    StepperParams,
+    electromagnetic_torque,
+    holding_torque,
+    stepper_preset,
+    voltage_limited_current,
+)
+from prosthesis_sim.params import replace
+
+DT = 1e-3
+
+
+def clean_motor() -> tuple[StepperParams, DriverParams]:
+    """17HS4401 without Coulomb friction and detent: the pure two-phase torque of eq. (1)."""
+    motor, driver = stepper_preset("nema17_17hs4401")
+    return replace(motor, coulomb_friction=0.0, detent_torque=0.0), driver
+
+
+def run(drive: StepperDrive, duration: float, load: float = 0.0, brake: float = 0.0) -> None:
+    for _ in range(round(duration / DT)):
+        drive.advance(DT, load, brake)
+
+
+def test_phase_a_current_holds_theta_zero() -> None:
+    motor, driver = clean_motor()
+    i = driver.current_limit
+    assert electromagnetic_torque(motor, i, 0.0, 0.0) == 0.0, "i_a = I, i_b = 0 exerts no torque at theta = 0"
+    eps = 1e-4
+    assert electromagnetic_torque(motor, i, 0.0, eps) < 0.0 < electromagnetic_torque(motor, i, 0.0, -eps), (
+        "the magnetic spring must push the rotor back to theta = 0 (stable equilibrium)")
+    drive = StepperDrive(motor, driver)
+    run(drive, 0.02)
+    assert drive.state.theta == 0.0 and drive.state.i_a == pytest.approx(i), "a held rotor must not drift"
+
+
+def test_phase_b_current_moves_one_full_step_forward() -> None:
+    motor, driver = clean_motor()
+    driver = replace(driver, microsteps=1)
+    drive = StepperDrive(motor, driver)
+    drive.command(motor.full_step)
+    run(drive, 0.15)
+    st = drive.state
+    assert (st.i_ref_a, st.i_ref_b) == (0.0, driver.current_limit), "one full step on energises phase B only"
+    assert st.theta == pytest.approx(motor.full_step, abs=1e-6), (
+        "i_b = I holds theta = pi/(2 Nr): one full step forward (positive = closing)")
+    assert electromagnetic_torque(motor, 0.0, driver.current_limit, motor.full_step) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_holding_torque_follows_km_i_sin_of_load_angle() -> None:
+    motor, driver = clean_motor()
+    driver = replace(driver, microsteps=32)
+    drive = StepperDrive(motor, driver)
+    i = driver.current_limit
+    # the brake clamps the rotor at theta = 0 while the command walks two full steps (pi electrical)
+    for k in range(1, 65):
+        drive.command(k * motor.full_step / 32)
+        st = drive.advance(0.005, 0.0, brake_torque=10.0)
+        assert st.theta == 0.0, "the brake (capacity far above the magnet's) holds the rotor bit-exactly"
+        expected = holding_torque(motor, i, st.load_angle)
+        assert st.torque == pytest.approx(expected, abs=1e-6 * motor.torque_constant * i), (
+            f"torque at load angle {st.load_angle:.3f} rad must be -Km I sin(load angle)")
+    assert st.load_angle == pytest.approx(-math.pi), "two full steps behind the command is pi electrical"
+
+
+def test_energy_balance_closes_within_half_a_percent() -> None:
+    motor, driver = stepper_preset("nema17_17hs4401")  # Coulomb friction and detent on
+    drive = StepperDrive(motor, driver)
+    drive.command(50 * motor.full_step, 40.0)
+    for k in range(120):
+        brake = 0.3 if 40 <= k < 45 else 0.0  # brake drags the moving rotor for 5 ms
+        drive.advance(DT, -0.05, brake)
+    e = drive.energy
+    assert e.brake > 0.0 and e.coulomb > 0.0 and e.copper > 0.0, "every loss path must have been exercised"
+    assert abs(e.residual) < 0.005 * e.electrical_in, (
+        f"electrical in {e.electrical_in:.5g} J + load work must equal copper + friction + stored energy "
+        f"(residual {e.residual:.3g} J)")
+
+
+def ramped_load_hold(fraction: float) -> int:
+    motor, driver = clean_motor()
+    drive = StepperDrive(motor, driver)
+    peak = motor.torque_constant * driver.current_limit
+    for k in range(200):
+        drive.advance(DT, -fraction * peak * min(1.0, k / 100))
+    return drive.state.lost_steps
+
+
+def test_holds_below_the_pull_out_torque() -> None:
+    assert ramped_load_hold(0.95) == 0, "a load below Km*I is held at a load angle below pi/2"
+
+
+def test_loses_steps_above_the_pull_out_torque() -> None:
+    lost = ramped_load_hold(1.05)
+    assert lost >= 4, "a load above the peak Km*I must pull the rotor out of step (the physics, not a flag)"
+    assert lost % 4 == 0, "the rotor slips whole electrical turns: 4 full steps each"
+
+
+def run_at_speed(speed: float, load: float) -> tuple[int, float]:
+    """Run up to ``speed``, ramp an opposing load in, return lost steps and mean current amplitude."""
+    motor, driver = clean_motor()
+    driver = replace(driver, max_speed=200.0)
+    drive = StepperDrive(motor, driver)
+    drive.command(1e3, speed)
+    n0 = round((speed / driver.max_acceleration + 0.01) / DT)
+    amplitudes = []
+    for k in range(n0 + 60):
+        st = drive.advance(DT, -load * min(1.0, max(0.0, (k - n0) / 30)))
+        if k > n0 + 30:
+            amplitudes.append(math.hypot(st.i_a, st.i_b))
+    return drive.state.lost_steps, sum(amplitudes) / len(amplitudes)
+
+
+def pull_out_torque(speed: float) -> float:
+    lo, hi = 0.0, 0.5
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        if run_at_speed(speed, mid)[0] == 0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def test_available_current_falls_with_speed_per_voltage_limit() -> None:
+    motor, driver = clean_motor()
+    square = replace(driver, supply_voltage=driver.supply_voltage * 4 / math.pi)
+    measured = []
+    for speed in (70.0, 80.0, 85.0):
+        low = voltage_limited_current(motor, driver, speed)
+        high = voltage_limited_current(motor, square, speed)
+        # near pull-out the back-EMF is in phase with the current, the case the relation describes
+        lost, amplitude = run_at_speed(speed, 0.9 * (motor.torque_constant * low - motor.viscous_friction * speed))
+        assert lost == 0, "90 % of the voltage-limited torque must still run synchronously"
+        assert 0.98 * low <= amplitude <= 1.02 * high, (
+            f"at {speed} rad/s the current amplitude {amplitude:.3f} A must follow V = sqrt((IR + V_bemf)^2 + "
+            f"(2 pi f L I)^2) with V between the supply {low:.3f} A and the clamped square wave's fundamental "
+            f"4/pi V_s {high:.3f} A")
+        measured.append(amplitude)
+    assert measured[0] > measured[1] > measured[2], "less current is available the faster the motor turns"
+
+
+def test_pull_out_torque_falls_with_speed() -> None:
+    motor, driver = clean_motor()
+    speeds = (40.0, 75.0, 85.0)
+    torques = [pull_out_torque(w) for w in speeds]
+    assert torques[0] > torques[1] > torques[2], f"pull-out torque {torques} must fall as speed rises"
+    for w, t in zip(speeds, torques, strict=True):
+        low = motor.torque_constant * voltage_limited_current(motor, driver, w) - motor.viscous_friction * w
+        high = (motor.torque_constant * voltage_limited_current(
+            motor, replace(driver, supply_voltage=driver.supply_voltage * 4 / math.pi), w)
+            - motor.viscous_friction * w)
+        assert 0.85 * low <= t <= 1.02 * high, (
+            f"pull-out {t:.3f} N m at {w} rad/s must lie between the voltage-limited torques {low:.3f}..{high:.3f}")
+
+
+def test_disabled_motor_carries_no_current_and_does_not_hold() -> None:
+    motor, driver = clean_motor()
+    drive = StepperDrive(motor, driver)
+    drive.set_enabled(False)
+    run(drive, 0.005)
+    st = drive.state
+    assert (st.i_a, st.i_b) == (0.0, 0.0), "de-energised coils carry no current (diodes block once at zero)"
+    assert st.torque == 0.0 and not st.enabled
+    run(drive, 0.02, load=0.01)
+    assert drive.state.theta > motor.full_step, "without current there is no magnetic spring: the load turns it"
+    assert drive.state.i_a == 0.0 and drive.state.i_b == 0.0, "back-EMF below the supply drives no current"
+    drive.set_enabled(True)
+    run(drive, 0.005)
+    assert math.hypot(drive.state.i_a, drive.state.i_b) == pytest.approx(driver.current_limit, rel=1e-3)
+
+
+def test_brake_below_capacity_holds_without_creep_or_chatter() -> None:
+    motor, driver = stepper_preset("nema17_17hs4401")
+    drive = StepperDrive(motor, driver)
+    drive.set_enabled(False)
+    run(drive, 0.005)
+    thetas = set()
+    for _ in range(50):
+        st = drive.advance(DT, -0.4, brake_torque=0.5)
+        thetas.add(st.theta)
+        assert st.stuck and st.omega == 0.0, "a load below the brake capacity must not move the shaft"
+    assert len(thetas) == 1, "stick friction holds bit-exactly: no creep, no chatter"
+    run(drive, 0.01, load=-0.7, brake=0.5)
+    assert drive.state.omega < 0.0, "a load above the capacity slips the brake"
+
+
+def test_parameters_are_validated() -> None:
+    with pytest.raises(ParameterError, match="mutual_inductance"):
+        StepperParams(mutual_inductance=3e-3, phase_inductance=2.8e-3)
+    with pytest.raises(ParameterError, match="rotor_inertia"):
+        StepperParams(rotor_inertia=-1.0)
+    with pytest.raises(ConfigError):
+        stepper_preset("no_such_motor")
+
+
+def test_presets_load_from_config_yaml() -> None:
+    pm_motor, pm_driver = stepper_preset("pm48")
+    assert pm_motor.rotor_teeth == 12 and 4 * pm_motor.rotor_teeth == 48, "48 steps/rev PM motor has Nr = 12"
+    hy_motor, hy_driver = stepper_preset("nema17_17hs4401")
+    assert hy_motor.rotor_teeth == 50 and hy_motor.phase_resistance == 1.5
+    assert hy_driver.supply_voltage == 24.0 and pm_driver.current_limit > 0.0
+
+
+def test_invalid_advance_inputs_are_refused() -> None:
+    motor, driver = clean_motor()
+    drive = StepperDrive(motor, driver)
+    with pytest.raises(ValueError, match="brake_torque"):
+        drive.advance(DT, 0.0, brake_torque=-1.0)
+    with pytest.raises(ValueError, match="dt"):
+        drive.advance(math.nan, 0.0)
