@@ -16,7 +16,7 @@ phalanx_dynamics:
     joint_upper: [1.5707963267948966, 1.8325957145940461, 1.4835298641951802]    # 90, 105, 85 deg
     coupling_ratios: [1.0, 1.0, 0.75]
     crank_radius: 0.010
-    rod_stiffness: 100000.0
+    rod_stiffness: 1000000.0
     rod_damping: 20.0
     return_spring_stiffness: [0.02, 0.01, 0.005]
     return_spring_preload: [0.02, 0.01, 0.005]

@@ -2,11 +2,11 @@
 # test/test_grasp.py checks that every value here equals the dataclass default).
 grasp_controller:
   ros__parameters:
-    max_grip_force: 60.0  # largest grip force ever regulated to; above it the law backs off [N]
+    max_grip_force: 70.0  # largest grip force ever regulated to; above it the law backs off [N]
     contact_threshold: 1.2  # measured force that signals contact (Romano et al. 2011) [N]
     close_speed: 30.0  # motor rotor speed while closing towards contact [rad/s]
     open_angle: 0.0  # motor angle of the open finger [rad]
-    max_motor_angle: 20.0  # motor angle of the fully closed finger (end of travel) [rad]
+    max_motor_angle: 40.0  # motor angle of the fully closed finger (end of travel) [rad]
     free_travel: 0.0  # travel past open_angle within which a force reading is not accepted as contact [rad]
     contact_confirm_samples: 2  # consecutive new force samples over contact_threshold that confirm contact
     squeeze_gain: 30.0  # g of the normalised integral law dθ/dt = g·(F*−F)/k̂ [1/s]

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import rclpy
 from rclpy.context import Context
+from rclpy.utilities import try_shutdown
 
 from prosthesis_control.commander import Commander
 from prosthesis_control.graph import Graph, GraphSpec
@@ -83,4 +84,4 @@ def run_scenario(
         return GraphRun(commanders, wall, scenario.duration, codes)
     finally:
         executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        try_shutdown(context=context)

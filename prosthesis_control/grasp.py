@@ -68,11 +68,11 @@ class _Phase(Enum):
 class GraspParams:
     """Parameters of the grasp controller; the field names are the ROS parameter names."""
 
-    max_grip_force: float = positive(60.0, "largest grip force ever regulated to; above it the law backs off", "N")
+    max_grip_force: float = positive(70.0, "largest grip force ever regulated to; above it the law backs off", "N")
     contact_threshold: float = positive(1.2, "measured force that signals contact (Romano et al. 2011)", "N")
     close_speed: float = positive(30.0, "motor rotor speed while closing towards contact", "rad/s")
     open_angle: float = param(0.0, "motor angle of the open finger", "rad")
-    max_motor_angle: float = param(20.0, "motor angle of the fully closed finger (end of travel)", "rad")
+    max_motor_angle: float = param(40.0, "motor angle of the fully closed finger (end of travel)", "rad")
     free_travel: float = param(
         0.0, "travel past open_angle within which a force reading is not accepted as contact", "rad", 0.0
     )

@@ -44,8 +44,8 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {
     "grasp_hold_release": Scenario(),
-    "hold_10s": Scenario(duration=11.0, commands=((0.05, 20.0), (10.6, 0.0)), name="hold_10s"),
-    "max_grip": Scenario(duration=2.0, commands=((0.05, 60.0),), name="max_grip"),
+    "hold_10s": Scenario(duration=11.6, commands=((0.05, 20.0), (10.8, 0.0)), name="hold_10s"),
+    "max_grip": Scenario(duration=2.0, commands=((0.05, 70.0),), name="max_grip"),
 }
 
 

@@ -79,7 +79,7 @@ class FingerParams:
     crank_radius: float = positive(0.010, "crank-pin radius of the drive rod on the proximal phalanx", "m", 0.05)
     pulley_radius: float = positive(0.006, "pulley radius winding the drive rod (shared with the motor)", "m", 0.1)
     gear_ratio: float = positive(50.0, "motor-to-pulley reduction (shared with the motor)", "", 10000.0)
-    rod_stiffness: float = positive(1.0e5, "axial stiffness of the drive rod (the compliant element)", "N/m")
+    rod_stiffness: float = positive(1.0e6, "axial stiffness of the drive rod (the compliant element)", "N/m")
     rod_damping: float = param(20.0, "axial damping of the drive rod", "N*s/m", 0.0)
     return_spring_stiffness: tuple[float, ...] = param(
         (0.02, 0.01, 0.005), "torsion return spring per joint", "N*m/rad", 0.0
