@@ -291,7 +291,7 @@ def test_target_is_clamped_and_nan_rejected() -> None:
 
 
 def test_overforce_backs_off_immediately() -> None:
-    controller = GraspController()
+    controller = GraspController(GraspParams(max_grip_force=60.0))
     plant = Surrogate(stiffness=20.0)
     run(controller, plant, 0.05)
     controller.set_target(50.0)
