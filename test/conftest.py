@@ -1,0 +1,54 @@
+"""Shared test fixtures: a ROS domain of each test's own, on loopback, and condition waits with deadlines."""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp")) / "prosthesis_stack_domains"
+DOMAINS = range(10, 100)
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
+
+
+@pytest.fixture
+def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    """A ROS_DOMAIN_ID no other test (in this or another pytest process) is using; set in os.environ.
+
+    Domains are claimed with a file lock held for the test's lifetime, so parallel runs never hear each other.
+    """
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    for domain in DOMAINS:
+        handle = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open for the lock
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        try:
+            yield domain
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    pytest.fail("no free ROS domain in 10..99")
+
+
+def wait_for(condition: Callable[[], bool], timeout: float, poll: Callable[[], None] | None = None) -> bool:
+    """Poll ``condition`` until it holds or ``timeout`` seconds pass; ``poll`` spins an executor meanwhile."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        if poll is not None:
+            poll()
+        else:
+            time.sleep(0.01)  # polling interval of a deadline wait, not a fixed delay
+    return condition()
