@@ -6,6 +6,7 @@ import fcntl
 import os
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -16,11 +17,11 @@ DOMAINS = range(10, 100)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
 
 
-@pytest.fixture
-def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+@contextmanager
+def claimed_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
     """A ROS_DOMAIN_ID no other test (in this or another pytest process) is using; set in os.environ.
 
-    Domains are claimed with a file lock held for the test's lifetime, so parallel runs never hear each other.
+    Domains are claimed with a file lock held while the context lasts, so parallel runs never hear each other.
     """
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     for domain in DOMAINS:
@@ -39,6 +40,20 @@ def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
             handle.close()
         return
     pytest.fail("no free ROS domain in 10..99")
+
+
+@pytest.fixture
+def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    """A ROS domain of this test's own (see :func:`claimed_domain`)."""
+    with claimed_domain(monkeypatch) as domain:
+        yield domain
+
+
+@pytest.fixture(scope="module")
+def module_ros_domain() -> Iterator[int]:
+    """A ROS domain shared by the tests of one module (for module-scoped graph runs)."""
+    with pytest.MonkeyPatch.context() as mp, claimed_domain(mp) as domain:
+        yield domain
 
 
 def wait_for(condition: Callable[[], bool], timeout: float, poll: Callable[[], None] | None = None) -> bool:

@@ -248,7 +248,7 @@ class Participant:
         events: Sequence[EventPublisher[Any]] = (),
         mode: str = "lockstep",
         rate_hz: float = 1000.0,
-        input_timeout: float = 0.5,
+        input_timeout: float = 3.0,
     ) -> None:
         self.node = node
         self.mode = mode
@@ -343,6 +343,9 @@ class Participant:
         for inp in self.inputs:
             if inp.required and not inp.arrived(t_ns):
                 inp.lost = True
+                self.node.get_logger().warn(
+                    f"{inp.topic}: nothing for t = {t_ns / NS_PER_S:.3f} s within {self.input_timeout} s; "
+                    "stepping with its last value until it comes back")
 
     def _try_finish(self) -> None:
         t = self._finishing

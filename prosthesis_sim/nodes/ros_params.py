@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -44,6 +44,16 @@ def _default_value(cls: type[Any], name: str, value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
+def _override(node: Node, name: str, default: Any) -> Any:
+    """The value the user gave (``-p``/params-file) for a parameter rclpy refused to declare.
+
+    rclpy keeps the overrides only in the node's private ``_parameter_overrides``; the declared value would be
+    the default, which is not what a start-up error must name.
+    """
+    given = getattr(node, "_parameter_overrides", {}).get(name)
+    return default if given is None else given.value
+
+
 def declare(node: Node, cls: type[T], defaults: T | None = None) -> T:
     """Declare every field of ``cls`` as a ROS parameter and return the validated dataclass.
 
@@ -58,9 +68,14 @@ def declare(node: Node, cls: type[T], defaults: T | None = None) -> T:
             integer = isinstance(default, int) and not isinstance(default, bool)
             param = node.declare_parameter(name, default, descriptor(name, spec, integer))
         except InvalidParameterValueException:
-            override = node.get_parameter_or(name, Parameter(name, value=default)).value
+            override = _override(node, name, default)
             spec.check(name, override)
             raise ParameterError(name, override, spec.allowed(), spec.unit) from None
+        except InvalidParameterTypeException:
+            override = _override(node, name, default)
+            wanted = default.name if isinstance(default, Parameter.Type) else Parameter.Type.from_parameter_value(
+                default).name
+            raise ParameterError(name, override, f"must be of type {wanted}; {spec.allowed()}", spec.unit) from None
         values[name] = () if param.value is None else param.value
     return from_mapping(cls, values)
 
