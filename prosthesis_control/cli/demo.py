@@ -92,10 +92,9 @@ def demo_scenario(target: float, hold: float) -> Scenario:
 
 
 def run(args: argparse.Namespace) -> int:
-    from prosthesis_sim.metrics import grasp_metrics, summary_table
-
     from prosthesis_control.bags.plot import load_run, plot_run
     from prosthesis_control.graph_run import GraphError, run_scenario
+    from prosthesis_sim.metrics import grasp_metrics, summary_table
     from prosthesis_sim.plant import PlantConfig
     from prosthesis_sim.simulate import simulate
 
