@@ -318,7 +318,7 @@ class Participant:
             return
         if not self._started:
             t0 = self.t_prev
-            if self._inputs_ready(t0) and all(ev.settle(t0, self.input_timeout) for ev in self.events):
+            if self._inputs_ready(t0) and self._events_settled(t0):
                 self._send_done(t0)
             return
         if self._finishing is not None:
@@ -350,9 +350,13 @@ class Participant:
     def _try_finish(self) -> None:
         t = self._finishing
         assert t is not None
-        if all(ev.settle(t, self.input_timeout) for ev in self.events):
+        if self._events_settled(t):
             self._finishing = None
             self._send_done(t)
+
+    def _events_settled(self, t_ns: int) -> bool:
+        settled = [ev.settle(t_ns, self.input_timeout) for ev in self.events]  # every handshake advances at once
+        return all(settled)
 
     def _send_done(self, t_ns: int) -> None:
         msg = TimeReference(source=self.fqn)
