@@ -98,13 +98,21 @@ class Commander(Node):
                                        inputs=[self.controller_progress], events=[self.command], mode=mode)
 
     def _on_start(self, t0_ns: int) -> None:
-        """Command times count from the first step (t_0 of /clock, or the first wall tick in realtime)."""
-        if self.start_ns is None:
+        """Command times count from t_0 of /clock (lockstep); in realtime from the first tick at which the
+        controller is up and listening (a command published before that would be lost)."""
+        if self.participant.mode == "lockstep":
             self.start_ns = t0_ns
 
+    def _controller_listening(self) -> bool:
+        return self.controller_progress.latest is not None and self.command.publisher.get_subscription_count() > 0
+
     def _step(self, t_from: int, t_to: int) -> None:
+        if self.start_ns is None:
+            if not self._controller_listening():
+                return
+            self.start_ns = t_to
         self.now_ns = t_to
-        start = self.start_ns or 0
+        start = self.start_ns
         while self.pending and self.pending[0][0] <= t_to - start:
             _, force = self.pending.pop(0)
             msg = Float64(data=force)
@@ -113,6 +121,11 @@ class Commander(Node):
             else:
                 self.command.publish_now(msg)
             self.sent.append(((t_to - start) / NS_PER_S, force))
+
+    @property
+    def elapsed(self) -> float:
+        """Scenario time played so far [s]."""
+        return 0.0 if self.start_ns is None else (self.now_ns - self.start_ns) / NS_PER_S
 
     @property
     def done(self) -> bool:

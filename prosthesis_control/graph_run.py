@@ -64,11 +64,9 @@ def run_scenario(
             executor.add_node(node)
         with Graph(spec) as graph:
             start = time.monotonic()
-            end_ns = round(scenario.duration * 1e9)
 
             def finished() -> bool:
-                return all(c.now_ns >= end_ns for c in commanders.values()) if spec.mode == "lockstep" else (
-                    time.monotonic() - start >= scenario.duration)
+                return all(c.elapsed >= scenario.duration - 1e-9 for c in commanders.values())
 
             while not finished():
                 executor.spin_once(timeout_sec=0.05)

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp")) / "prosthesis_stack_domains"
-DOMAINS = range(10, 100)
+DOMAINS = range(120, 231)  # outside the 1..100 that ../shared/ros-env.sh gives interactive shells
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
 
@@ -39,7 +39,7 @@ def claimed_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
             fcntl.flock(handle, fcntl.LOCK_UN)
             handle.close()
         return
-    pytest.fail("no free ROS domain in 10..99")
+    pytest.fail(f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}")
 
 
 @pytest.fixture

@@ -1,0 +1,203 @@
+"""Bring-up: realtime mode, a hand of fingers, the plant for an external controller, the CLI's signals,
+and the ament_python layout (`colcon build`, the ament index, an executable started from the install)."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import py_compile
+import re
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+from conftest import wait_for
+from rclpy.context import Context
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.utilities import try_shutdown
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from prosthesis_control.graph import NODE_CLASSES, Graph, GraphSpec
+from prosthesis_control.graph_run import run_scenario
+from prosthesis_sim.nodes.runtime import make_executor
+from prosthesis_sim.simulate import Scenario
+
+pytestmark = pytest.mark.graph
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+EXECUTABLES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "grasp_controller", "sim_clock",
+               "bag_recorder", "bag_player", "prosthesis")
+
+
+@pytest.fixture
+def context(ros_domain: int) -> Iterator[Context]:
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        try_shutdown(context=ctx)
+
+
+def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int) -> None:
+    # a loaded CI machine delays wall-clock messages by more than the 50 ms stale-sensor limit now and then:
+    # this test is about the mode, so it allows the controller a longer sensor timeout
+    spec = GraphSpec(mode="realtime", overrides={"grasp_controller": {"sensor_timeout": 1.0}})
+    run = run_scenario(spec, Scenario(duration=1.5, commands=((0.05, 20.0),)), deadline=60)
+    watch = run.commanders["/finger"].watch
+    assert watch.states[:2] == ["OPEN", "CLOSING"], "a grasp/command starts closing in realtime mode too"
+    stamps = watch.series["motor_angle"].t
+    # the rate a loaded machine achieves is a benchmark figure (prosthesis bench: realtime jitter), not a test
+    assert len(stamps) > 100, "motor/joint_states is published from the node's wall-clock timer"
+    assert abs(stamps[-1] - time.time()) < 60.0, "stamps are wall-clock time in realtime mode"
+    assert all(b > a for a, b in itertools.pairwise(stamps)), "stamps increase"
+
+
+def test_a_hand_of_fingers_runs_in_separate_namespaces(ros_domain: int) -> None:
+    scenario = Scenario(duration=0.6, commands=((0.05, 20.0),))
+    run = run_scenario(GraphSpec(fingers=2, composed=True), scenario, deadline=120)
+    assert set(run.commanders) == {"/finger1", "/finger2"}
+    for ns, commander in run.commanders.items():
+        assert commander.watch.states[:2] == ["OPEN", "CLOSING"], f"{ns} got its own grasp/command"
+        assert len(commander.watch.series["contact_force"].t) > 400, f"{ns} publishes its own contract topics"
+
+
+def test_the_plant_alone_follows_an_external_controller(context: Context) -> None:
+    """--no-controller: a user's controller on motor/command and brake/command drives the plant.
+
+    Like a real power-off brake, it must be released before the motor moves: a stepper driven against the
+    engaged brake loses steps (the physics, not a fault of the driver model)."""
+    from geometry_msgs.msg import WrenchStamped
+
+    node = Node("external_controller", context=context)
+    command = node.create_publisher(JointState, "/finger/motor/command", 10)
+    brake = node.create_publisher(Bool, "/finger/brake/command", 10)
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+    angles: list[float] = []
+    brake_torque: list[float] = []
+    node.create_subscription(JointState, "/finger/motor/joint_states", lambda m: angles.append(m.position[0]), qos)
+    node.create_subscription(WrenchStamped, "/finger/brake/state", lambda m: brake_torque.append(m.wrench.torque.z),
+                             qos)
+    executor = make_executor(context)
+    executor.add_node(node)
+
+    def control(target: float) -> None:
+        command.publish(JointState(name=["motor"], position=[target], velocity=[20.0], effort=[0.0]))
+        brake.publish(Bool(data=False))
+        executor.spin_once(timeout_sec=0.02)
+
+    with Graph(GraphSpec(controller=False)) as graph:
+        assert wait_for(lambda: bool(brake_torque) and brake_torque[-1] == 0.0, 90.0, lambda: control(0.0)), (
+            "brake/command false releases the brake")
+        assert wait_for(lambda: bool(angles) and abs(angles[-1] - 3.0) < 0.01, 90.0, lambda: control(3.0)), (
+            f"the stepper follows an external motor/command (last angle {angles[-1] if angles else None})")
+        assert not graph.failed()
+
+
+def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path) -> None:
+    proc = subprocess.Popen([str(BIN / "prosthesis"), "bringup"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node("clock_probe", context=ctx)
+        times: list[int] = []
+        node.create_subscription(Clock, "/clock", lambda m: times.append(m.clock.nanosec), 10)
+        executor = make_executor(ctx)
+        executor.add_node(node)
+        assert wait_for(lambda: len(times) > 100, 60.0, lambda: executor.spin_once(timeout_sec=0.05)), (
+            "the bring-up steps the simulation")
+    finally:
+        try_shutdown(context=ctx)
+    children = _children(proc.pid)
+    assert len(children) >= 6, "one process per node (5 finger nodes and sim_clock)"
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(30) == 0, "Ctrl-C is a normal stop"
+    assert not [pid for pid in children if _alive(pid)], "no node process outlives the bring-up"
+
+
+def test_bringup_fails_fast_on_an_impossible_parameter(ros_domain: int) -> None:
+    out = subprocess.run([str(BIN / "prosthesis"), "bringup", "--set", "brake.r_int=0.05"], capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0 and "r_int" in out.stderr, "one line naming the parameter"
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
+    return [int(x) for x in out.stdout.split()]
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and stat.read_text().split()[2] != "Z"
+
+
+@pytest.fixture(scope="module")
+def colcon_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    work = tmp_path_factory.mktemp("colcon")
+    out = subprocess.run(
+        [str(BIN / "colcon"), "build", "--base-paths", str(ROOT), "--build-base", str(work / "build"),
+         "--install-base", str(work / "install")],
+        cwd=work, capture_output=True, text=True, timeout=300, check=False)
+    assert out.returncode == 0, f"colcon build failed:\n{out.stdout}\n{out.stderr}"
+    return work / "install" / "prosthesis_stack"
+
+
+def test_colcon_sees_an_ament_python_package() -> None:
+    out = subprocess.run([str(BIN / "colcon"), "list", "--base-paths", str(ROOT)], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert re.search(r"prosthesis_stack\s+\S+\s+\(ros\.ament_python\)", out.stdout), (
+        f"package.xml must validate so colcon builds it as ament_python: {out.stdout}")
+
+
+def test_colcon_installs_every_executable_where_ros2_run_looks(colcon_install: Path) -> None:
+    for name in EXECUTABLES:
+        assert (colcon_install / "lib" / "prosthesis_stack" / name).is_file(), f"lib/prosthesis_stack/{name}"
+    assert (colcon_install / "share" / "ament_index" / "resource_index" / "packages" / "prosthesis_stack").is_file()
+    for shipped in ("package.xml", "config/finger.yaml", "launch/prosthesis.launch.py"):
+        assert (colcon_install / "share" / "prosthesis_stack" / shipped).is_file(), f"share/prosthesis_stack/{shipped}"
+
+
+def test_an_executable_from_the_colcon_install_publishes(colcon_install: Path, context: Context) -> None:
+    site = next((colcon_install / "lib").glob("python3*/site-packages"))
+    env = dict(os.environ, PYTHONPATH=str(site), AMENT_PREFIX_PATH=str(colcon_install))
+    exe = colcon_install / "lib" / "prosthesis_stack" / "brake"
+    proc = subprocess.Popen([str(exe), "--ros-args", "-r", "__ns:=/finger", "-p", "mode:=realtime"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        node = Node("install_probe", context=context)
+        from geometry_msgs.msg import WrenchStamped
+
+        got: list[float] = []
+        node.create_subscription(WrenchStamped, "/finger/brake/state", lambda m: got.append(m.wrench.torque.z), 10)
+        executor = make_executor(context)
+        executor.add_node(node)
+        assert wait_for(lambda: len(got) > 10, 60.0, lambda: executor.spin_once(timeout_sec=0.05)), (
+            "the installed brake executable publishes brake/state")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(20)
+
+
+def test_launch_file_compiles_and_names_existing_executables() -> None:
+    launch = ROOT / "launch" / "prosthesis.launch.py"
+    py_compile.compile(str(launch), doraise=True)
+    named = set(re.findall(r'"(stepper_driver|brake|phalanx_dynamics|force_sensor|grasp_controller|sim_clock)"',
+                           launch.read_text()))
+    assert named == set(NODE_CLASSES) - {"bag_recorder"}, "the launch file starts every node of the graph"
+    for name in named:
+        assert (BIN / name).exists(), f"{name} is a console script of the package"
