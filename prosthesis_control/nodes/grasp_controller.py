@@ -16,7 +16,14 @@ from std_msgs.msg import Bool, Float64, String
 
 from prosthesis_control.grasp import GraspCommand, GraspController, GraspInputs, GraspParams
 from prosthesis_sim.nodes import diagnostics as diag
-from prosthesis_sim.nodes.common import ShellNode, check_joint_state, check_wrench, fill_joint_state, joint_state
+from prosthesis_sim.nodes.common import (
+    ShellNode,
+    check_joint_state,
+    check_motor_state,
+    check_wrench,
+    fill_joint_state,
+    joint_state,
+)
 from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, CommandInput, EventPublisher, StampedInput, stamp_to_ns
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
@@ -37,8 +44,7 @@ class GraspControllerNode(ShellNode):
         self.controller = GraspController(self.params)
         self.live.track(GraspParams, self.params, self._on_params)
         self.force = StampedInput(self, WrenchStamped, "fingertip/wrench", validate=check_wrench)
-        self.motor = StampedInput(self, JointState, "motor/joint_states",
-                                  validate=lambda m: check_joint_state(m, ["motor"]))
+        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
         self.driver = StampedInput(self, JointState, "motor/driver", validate=lambda m: check_joint_state(m, DRIVER))
         self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
         self.target = CommandInput(self, Float64, "grasp/command", validate=check_target)

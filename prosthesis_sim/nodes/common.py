@@ -76,11 +76,28 @@ def finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+# Plausibility bounds on inputs (docs/faults.md). A finite value beyond them is no state this finger can be in
+# (a corrupted or mis-scaled message); fed to the physics it overflows the integrators or fails inside the
+# kinematics, so it is rejected like a NaN.
+FORCE_BOUND = 1e4
+"""|force| [N] of any wrench input (the sensor range ends at 150 N, the grip limit at 70 N)."""
+TORQUE_BOUND = 100.0
+"""|torque| [N*m] of any wrench input (shaft torques are below 10 N*m)."""
+MOTOR_ANGLE_BOUND = 1e4
+"""|rotor angle| [rad] in ``motor/joint_states`` and |target| in ``motor/command`` (full travel is ~40 rad)."""
+MOTOR_SPEED_BOUND = 1e5
+"""|rotor speed| [rad/s] in ``motor/joint_states`` (the largest driver ``max_speed`` allowed)."""
+
+
 def check_wrench(msg: WrenchStamped) -> str | None:
-    """Rejection reason for a wrench with non-finite components, else None."""
+    """Rejection reason for a wrench with non-finite or implausibly large components, else None."""
     f, t = msg.wrench.force, msg.wrench.torque
     if not finite(f.x, f.y, f.z, t.x, t.y, t.z):
         return "non-finite wrench"
+    if max(abs(f.x), abs(f.y), abs(f.z)) > FORCE_BOUND:
+        return f"force beyond {FORCE_BOUND:g} N"
+    if max(abs(t.x), abs(t.y), abs(t.z)) > TORQUE_BOUND:
+        return f"torque beyond {TORQUE_BOUND:g} N*m"
     return None
 
 
@@ -96,3 +113,13 @@ def check_joint_state(msg: JointState, names: Sequence[str], *, need_velocity: b
     if not finite(*msg.position, *msg.velocity, *msg.effort):
         return "non-finite value"
     return None
+
+
+def check_motor_state(msg: JointState) -> str | None:
+    """``motor/joint_states`` as a consumer needs it: finite, and angle and speed within the plausibility bounds."""
+    reason = check_joint_state(msg, ["motor"])
+    if reason is None and abs(msg.position[0]) > MOTOR_ANGLE_BOUND:
+        return f"rotor angle beyond {MOTOR_ANGLE_BOUND:g} rad"
+    if reason is None and abs(msg.velocity[0]) > MOTOR_SPEED_BOUND:
+        return f"rotor speed beyond {MOTOR_SPEED_BOUND:g} rad/s"
+    return reason

@@ -35,6 +35,8 @@ def guarded(node: Node, fn: F) -> F:
             try_shutdown(context=node.context)
             return None
         except Exception:
+            if not node.context.ok():  # a signal shut the context down under this callback: a normal exit
+                return None
             _Failure.happened = True
             print(f"{node.get_fully_qualified_name()}: callback {fn.__qualname__} failed:", file=sys.stderr)
             traceback.print_exc()

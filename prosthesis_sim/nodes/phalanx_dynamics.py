@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from prosthesis_sim.models.finger import FingerSide, object_for
 from prosthesis_sim.models.kinematics import FingerParams
 from prosthesis_sim.nodes import diagnostics as diag
-from prosthesis_sim.nodes.common import ShellNode, check_joint_state, fill_joint_state, joint_state, wrench
+from prosthesis_sim.nodes.common import ShellNode, check_motor_state, fill_joint_state, joint_state, wrench
 from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
@@ -33,8 +33,7 @@ class PhalanxDynamicsNode(ShellNode):
         self.params = declare(self, FingerParams)
         self.finger = FingerSide(self.params, object_for(self.params))
         self.live.track(FingerParams, self.params, self._on_params)
-        self.motor = StampedInput(self, JointState, "motor/joint_states",
-                                  validate=lambda m: check_joint_state(m, ["motor"]))
+        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
         self.joint_msg = joint_state(self.params.joint_names)
         self.load_msg = wrench("motor_shaft")
         self.contact_msg = wrench("fingertip")

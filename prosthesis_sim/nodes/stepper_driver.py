@@ -23,7 +23,14 @@ from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.stepper import StepperDrive, StepperParams
 from prosthesis_sim.nodeparams import StepperWiring
 from prosthesis_sim.nodes import diagnostics as diag
-from prosthesis_sim.nodes.common import ShellNode, check_joint_state, check_wrench, fill_joint_state, joint_state
+from prosthesis_sim.nodes.common import (
+    MOTOR_ANGLE_BOUND,
+    ShellNode,
+    check_joint_state,
+    check_wrench,
+    fill_joint_state,
+    joint_state,
+)
 from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, CommandInput, StampedInput
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
@@ -35,7 +42,11 @@ ZEROS3 = (0.0, 0.0, 0.0)
 
 
 def check_command(msg: JointState) -> str | None:
+    """Rejection reason for a ``motor/command``: names, finite values, |target| within MOTOR_ANGLE_BOUND, a
+    non-negative speed limit (any size: the driver clamps it to its own ``max_speed``)."""
     reason = check_joint_state(msg, MOTOR, need_velocity=False)
+    if reason is None and abs(msg.position[0]) > MOTOR_ANGLE_BOUND:
+        return f"target angle beyond {MOTOR_ANGLE_BOUND:g} rad"
     if reason is None and msg.velocity and msg.velocity[0] < 0.0:
         return "negative speed limit"
     return reason
