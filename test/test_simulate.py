@@ -1,0 +1,220 @@
+"""Acceptance tests of the in-process reference (simulate()) against the issue's grasp requirements.
+
+"With the default configuration the finger must: close from open to contact on a 60 mm cylinder in <= 0.8 s;
+reach a 20 N target within 0.3 s of contact with <= 5 % overshoot and <= 0.5 N steady-state error; hold 10 s with
+the motor de-energized and the brake engaged losing <= 2 % force; reach a maximum grip of at least 60 N."
+
+Runs are shared through module-scoped fixtures. The grasp and max-grip acceptance runs use the monolithic
+(reference) coupling; the 10 s hold and the preset sweeps use jacobi (the node graph's coupling, checked against
+monolithic here), to keep the file well under 90 s.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from prosthesis_sim.design.sweep import sweep_vectorized
+from prosthesis_sim.metrics import GraspMetrics, grasp_metrics
+from prosthesis_sim.plant import PlantConfig
+from prosthesis_sim.simulate import SCENARIOS, Scenario, SimResult, simulate
+
+OBJECTS = ("soft_foam", "firm_foam", "plastic_cup", "rigid_padded", "rigid")
+#: presets too soft to reach 20 N within the controller's motor travel (max_motor_angle): FAULT by design
+TOO_SOFT_FOR_20N = ("soft_foam", "plastic_cup")
+
+WALL: dict[str, float] = {}
+
+
+def first_command(sc: Scenario) -> float:
+    return min(t for t, f in sc.commands if f > 0.0)
+
+
+def run(cfg: PlantConfig, scenario: Scenario | str, coupling: str) -> SimResult:
+    sc = SCENARIOS[scenario] if isinstance(scenario, str) else scenario
+    t0 = time.perf_counter()
+    result = simulate(cfg, sc, coupling=coupling)
+    WALL[f"{sc.name}/{coupling}/{cfg.obj.name}"] = time.perf_counter() - t0
+    return result
+
+
+def metrics_of(result: SimResult, sc: Scenario, target: float) -> GraspMetrics:
+    return grasp_metrics(result.time, result["contact_force"], result.states, target, first_command(sc))
+
+
+def assert_finite(result: SimResult) -> None:
+    for name, col in result.columns.items():
+        assert np.all(np.isfinite(col)), name
+    assert np.all(np.isfinite(result.joint_positions))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def wall_report() -> Iterator[None]:
+    t0 = time.perf_counter()
+    yield
+    total = time.perf_counter() - t0
+    print("\nsimulate() wall times [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in WALL.items())
+          + f"; module total {total:.1f}")
+
+
+@pytest.fixture(scope="module")
+def cfg() -> PlantConfig:
+    return PlantConfig.from_files()
+
+
+@pytest.fixture(scope="module")
+def grasp_mono(cfg: PlantConfig) -> SimResult:
+    return run(cfg, "grasp_hold_release", "monolithic")
+
+
+@pytest.fixture(scope="module")
+def grasp_jacobi(cfg: PlantConfig) -> SimResult:
+    return run(cfg, "grasp_hold_release", "jacobi")
+
+
+@pytest.fixture(scope="module")
+def hold(cfg: PlantConfig) -> SimResult:
+    return run(cfg, "hold_10s", "jacobi")
+
+
+@pytest.fixture(scope="module")
+def max_grip(cfg: PlantConfig) -> SimResult:
+    return run(cfg, "max_grip", "monolithic")
+
+
+# --- acceptance -------------------------------------------------------------------------------------
+
+
+def test_closing_rise_overshoot_and_steady_error(grasp_mono: SimResult) -> None:
+    sc = SCENARIOS["grasp_hold_release"]
+    m = metrics_of(grasp_mono, sc, 20.0)
+    assert m.closing_time <= 0.8, m
+    assert m.rise_time <= 0.3, m
+    assert m.overshoot_fraction <= 0.05, m
+    assert m.steady_error <= 0.5, m
+    assert m.final_state == "OPEN"
+    assert_finite(grasp_mono)
+
+
+def test_hold_10s_motor_off_brake_on(hold: SimResult, cfg: PlantConfig) -> None:
+    sc = SCENARIOS["hold_10s"]
+    m = metrics_of(hold, sc, 20.0)
+    assert m.hold_end - m.hold_start >= 10.0, m
+    assert m.hold_force_loss_fraction <= 0.02, m
+    holding = np.asarray(hold.states) == "HOLDING"
+    late = holding & (hold.time >= m.hold_start + 0.05)  # after the motor switch-off sequence
+    assert np.all(hold["motor_enabled"][late] == 0.0)
+    assert np.all(hold["phase_a_current"][late] == 0.0) and np.all(hold["phase_b_current"][late] == 0.0)
+    full = cfg.brake.full_holding_torque
+    assert np.all(hold["brake_torque"][late] >= 0.98 * full)
+    assert np.all(hold["brake_engaged"][late] == 1.0)
+    assert m.final_state == "OPEN"
+    assert_finite(hold)
+
+
+def test_max_grip_at_least_60N(max_grip: SimResult) -> None:
+    m = metrics_of(max_grip, SCENARIOS["max_grip"], 70.0)
+    assert m.max_force >= 60.0, m
+    assert m.overshoot_fraction <= 0.05
+    assert "FAULT" not in max_grip.states
+    assert max_grip["lost_steps"].max() == 0.0
+    assert_finite(max_grip)
+
+
+# --- split accuracy ---------------------------------------------------------------------------------
+
+
+def test_jacobi_agrees_with_monolithic(grasp_mono: SimResult, grasp_jacobi: SimResult, cfg: PlantConfig) -> None:
+    mono, jac = grasp_mono, grasp_jacobi
+    assert mono.states == jac.states or sum(a != b for a, b in zip(mono.states, jac.states, strict=True)) <= 4
+    hold_idx = int(np.flatnonzero(np.asarray(mono.states) == "HOLDING")[-1])
+    f_m, f_j = mono["contact_force"][hold_idx], jac["contact_force"][hold_idx]
+    assert abs(f_j - f_m) <= 0.01 * f_m
+    assert abs(jac["contact_force"][-1] - mono["contact_force"][-1]) <= 0.01 * max(f_m, 1.0)
+    assert np.max(np.abs(np.degrees(jac.joint_positions - mono.joint_positions))) <= 0.5
+    on_m = int(np.flatnonzero(mono["contact_force"] > 1e-3)[0])
+    on_j = int(np.flatnonzero(jac["contact_force"] > 1e-3)[0])
+    assert abs(on_m - on_j) <= 2
+
+
+def test_release_returns_to_the_initial_pose(grasp_mono: SimResult, cfg: PlantConfig) -> None:
+    assert grasp_mono.states[-1] == "OPEN"
+    q0 = np.asarray(cfg.finger.initial_angles)
+    assert np.allclose(grasp_mono.joint_positions[-1], q0, atol=math.radians(0.1))
+    assert grasp_mono["contact_force"][-1] == 0.0
+
+
+# --- object presets and the paper's motor class -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def presets(grasp_jacobi: SimResult) -> dict[str, SimResult]:
+    out = {"rigid_padded": grasp_jacobi}
+    for name in OBJECTS:
+        if name not in out:
+            out[name] = run(PlantConfig.from_files(overrides={"phalanx_dynamics": {"object": name}}),
+                            "grasp_hold_release", "jacobi")
+    return out
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_object_presets(presets: dict[str, SimResult], name: str) -> None:
+    r = presets[name]
+    assert_finite(r)
+    cfg = PlantConfig.from_files(overrides={"phalanx_dynamics": {"object": name}})
+    m = metrics_of(r, SCENARIOS["grasp_hold_release"], 20.0)
+    assert m.closing_time <= 0.8
+    if name in TOO_SOFT_FOR_20N:
+        # physically explained: 20 N needs k*x = 20 N, x = 100 mm (0.2 N/mm) or 33 mm (0.6 N/mm) of squeeze, more
+        # than the travel left to max_motor_angle: the controller faults "end of travel" without lost steps
+        assert "FAULT" in r.states
+        i = r.states.index("FAULT")
+        assert r["motor_angle"][i] == pytest.approx(cfg.grasp.max_motor_angle, abs=0.05)
+        assert r["contact_force"][i] < 20.0
+        assert r["lost_steps"].max() == 0.0
+        assert m.overshoot_fraction == 0.0
+    else:
+        assert "FAULT" not in r.states
+        assert m.rise_time <= 0.8
+        assert m.overshoot_fraction <= 0.05
+        assert m.steady_error <= 0.5
+        assert m.final_state == "OPEN"
+
+
+def test_pm48_at_the_default_gear_loses_steps_at_its_pull_out_force() -> None:
+    """The paper's motor class (PM 48-step, ~30 mN*m) at G = 50 cannot push 20 N: it loses steps at ~8 N,
+    close to the quasi-static pull-out force of the sweep model. Physically explained FAULT."""
+    cfg = PlantConfig.from_files(["motor_pm48.yaml"])
+    sc = Scenario(duration=1.0, commands=((0.05, 20.0),), name="pm48_g50")
+    r = run(cfg, sc, "jacobi")
+    assert_finite(r)
+    m = metrics_of(r, sc, 20.0)
+    assert m.closing_time <= 0.8  # same travel and close speed as the NEMA 17
+    assert "FAULT" in r.states and r["lost_steps"].max() > 0
+    pull = float(sweep_vectorized([50.0], [0.006], cfg).pullout_grip[0])
+    assert m.max_force < 12.0
+    assert m.max_force == pytest.approx(pull, rel=0.25)
+
+
+def test_pm48_with_a_high_gear_grips_but_closes_slowly() -> None:
+    """With G = 250 the PM motor holds a 20 N grasp (pull-out ~37 N) but needs ~2.2 s to close: the paper's
+    motor class cannot meet both the 0.8 s closing and the 60 N grip (60 N would need G ~ 400, ~3.5 s)."""
+    g = 250.0
+    ov = {"stepper_driver": {"gear_ratio": g}, "phalanx_dynamics": {"gear_ratio": g},
+          "grasp_controller": {"max_motor_angle": 200.0}}
+    cfg = PlantConfig.from_files(["motor_pm48.yaml"], ov)
+    sc = Scenario(duration=4.2, commands=((0.05, 20.0), (3.4, 0.0)), name="pm48_g250")
+    r = run(cfg, sc, "jacobi")
+    assert_finite(r)
+    m = metrics_of(r, sc, 20.0)
+    assert "FAULT" not in r.states
+    assert 1.8 <= m.closing_time <= 2.6
+    assert not math.isnan(m.hold_start)
+    assert m.steady_error <= 0.5
+    model = sweep_vectorized([g], [0.006], cfg)
+    assert model.pullout_grip[0] < 60.0
+    assert m.closing_time == pytest.approx(float(model.closing_time[0]), rel=0.2)
