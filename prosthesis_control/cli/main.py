@@ -23,6 +23,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bag": ("prosthesis_control.bags.bag_cli", "bag tools: info, repair"),
     "simulate": ("prosthesis_sim.design.simulate_cli", "run a whole grasp in one process (the reference)"),
 }
+BENCH = "prosthesis_control.cli.bench"
+BENCH_HELP = "benchmarks as ratios against baselines run in the same process"
 
 # `prosthesis design <study>` -> module in prosthesis_sim.design
 DESIGN_STUDIES: dict[str, str] = {
@@ -40,43 +42,46 @@ def _default_to_loopback() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _selected(argv: Sequence[str]) -> tuple[str | None, str | None]:
+    """The subcommand (and design study) named on the command line, before any parsing."""
+    words = [a for a in argv if not a.startswith("-")]
+    command = words[0] if words else None
+    study = words[1] if command == "design" and len(words) > 1 else None
+    return command, study
+
+
+def build_parser(argv: Sequence[str] = ()) -> argparse.ArgumentParser:
+    """The whole command tree; only the selected subcommand's module is imported (fast ``--help``, and a broken
+    optional part cannot break the others)."""
+    command, study = _selected(argv)
     parser = argparse.ArgumentParser(prog="prosthesis", description="prosthesis_stack user commands")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, (module, help_text) in COMMANDS.items():
+    for name, (module, help_text) in {**COMMANDS, "bench": (BENCH, BENCH_HELP)}.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        _add_module_arguments(p, module)
+        if name == command:
+            _add_module_arguments(p, module)
     design = sub.add_parser("design", help="design studies from the paper's claims")
     studies = design.add_subparsers(dest="study", required=True, metavar="STUDY")
-    for study, help_text in DESIGN_STUDIES.items():
-        module = f"prosthesis_sim.design.{study}"
-        p = studies.add_parser(study, help=help_text, description=help_text)
+    for name, help_text in DESIGN_STUDIES.items():
+        module = f"prosthesis_sim.design.{name}"
+        p = studies.add_parser(name, help=help_text, description=help_text)
         p.set_defaults(_module=module)
-        _add_module_arguments(p, module)
-    bench = sub.add_parser("bench", help="benchmarks as ratios against baselines run in the same process")
-    bench.set_defaults(_module="prosthesis_control.cli.bench")
-    _add_module_arguments(bench, "prosthesis_control.cli.bench")
+        if command == "design" and name == study:
+            _add_module_arguments(p, module)
     return parser
 
 
 def _add_module_arguments(parser: argparse.ArgumentParser, module: str) -> None:
-    try:
-        mod = importlib.import_module(module)
-    except ImportError:
-        parser.set_defaults(_missing=module)
-        return
-    adder = getattr(mod, "add_arguments", None)
+    adder = getattr(importlib.import_module(module), "add_arguments", None)
     if adder is not None:
         adder(parser)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     _default_to_loopback()
-    args = build_parser().parse_args(argv)
-    if getattr(args, "_missing", None):
-        print(f"prosthesis: {args._missing} is not available in this install", file=sys.stderr)
-        return 2
+    words = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser(words).parse_args(words)
     mod = importlib.import_module(args._module)
     result: int = mod.run(args)
     return result
