@@ -11,14 +11,9 @@ import json
 import sys
 from pathlib import Path
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.utilities import try_shutdown
 
-from prosthesis_sim.errors import ConfigError, ParameterError
-from prosthesis_sim.nodes.guard import failed
-from prosthesis_sim.nodes.runtime import EXIT_BAD_CONFIG, default_to_loopback, make_executor, spin
+from prosthesis_sim.nodes.runtime import run_nodes
 
 
 def build(plan: list[dict[str, str]]) -> list[Node]:
@@ -35,28 +30,8 @@ def build(plan: list[dict[str, str]]) -> list[Node]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    default_to_loopback()
     plan = json.loads(Path(args[0]).read_text())
-    rclpy.init()
-    try:
-        try:
-            nodes = build(plan)
-        except (ParameterError, ConfigError) as exc:
-            print(f"composed: {exc}", file=sys.stderr)
-            return EXIT_BAD_CONFIG
-        executor = make_executor()
-        for node in nodes:
-            executor.add_node(node)
-        try:
-            spin(executor)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            for node in nodes:
-                node.destroy_node()
-        return 1 if failed() else 0
-    finally:
-        try_shutdown()
+    return run_nodes("composed", lambda: build(plan), [])
 
 
 if __name__ == "__main__":

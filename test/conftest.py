@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -54,6 +55,21 @@ def module_ros_domain() -> Iterator[int]:
     """A ROS domain shared by the tests of one module (for module-scoped graph runs)."""
     with pytest.MonkeyPatch.context() as mp, claimed_domain(mp) as domain:
         yield domain
+
+
+@pytest.fixture
+def context(ros_domain: int) -> Iterator[Any]:
+    """An rclpy context of the test's own, on the test's own ROS domain."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.utilities import try_shutdown
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        try_shutdown(context=ctx)
 
 
 def wait_for(condition: Callable[[], bool], timeout: float, poll: Callable[[], None] | None = None) -> bool:

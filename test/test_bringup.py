@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -36,16 +35,6 @@ ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 EXECUTABLES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "grasp_controller", "sim_clock",
                "bag_recorder", "bag_player", "prosthesis")
-
-
-@pytest.fixture
-def context(ros_domain: int) -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        try_shutdown(context=ctx)
 
 
 def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int) -> None:

@@ -4,17 +4,14 @@ outputs against the pure core fed the same inputs (the node must only translate 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import rclpy
 from conftest import wait_for
 from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.utilities import try_shutdown
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool, Float64
@@ -130,16 +127,6 @@ class Harness:
         assert wait_for(lambda: t in self.dones and all(t in o for o in self.outputs.values()), 10.0, self.spin), (
             f"the node finishes step {t} and publishes all its outputs")
         return t
-
-
-@pytest.fixture
-def context(ros_domain: int) -> Iterator[Context]:
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        try_shutdown(context=ctx)
 
 
 def lockstep(**extra: Any) -> list[Parameter]:

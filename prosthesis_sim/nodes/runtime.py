@@ -50,25 +50,31 @@ def spin(executor: rclpy.executors.Executor) -> None:
             return  # a signal shut the context down in the middle of a callback dispatch
 
 
-def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node (failing fast on bad parameters), spin until shutdown."""
+def run_nodes(name: str, factory: Callable[[], Sequence[Node]], argv: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the nodes (failing fast on bad parameters), spin them on one executor until shutdown."""
     default_to_loopback()
     rclpy.init(args=list(argv) if argv is not None else sys.argv)
     try:
         try:
-            node = factory()
+            nodes = factory()
         except (ParameterError, ConfigError) as exc:
             print(f"{name}: {exc}", file=sys.stderr)
             return EXIT_BAD_CONFIG
         executor = make_executor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         try:
             spin(executor)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            executor.remove_node(node)
-            node.destroy_node()
+            for node in nodes:
+                node.destroy_node()
         return 1 if failed() else 0
     finally:
         try_shutdown()
+
+
+def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
+    """:func:`run_nodes` for one executable = one node."""
+    return run_nodes(name, lambda: [factory()], argv)
