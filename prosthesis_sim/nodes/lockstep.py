@@ -66,7 +66,28 @@ def steady_clock() -> Clock:
     return Clock(clock_type=ClockType.STEADY_TIME)
 
 
-class StampedInput(Generic[M]):
+class _CheckedInput(Generic[M]):
+    """Validation shared by every input: ``validate(msg)`` returns a rejection reason or None; rejected
+    messages are counted (with the last reason, for /diagnostics) and never reach the node."""
+
+    def __init__(self, validate: Callable[[M], str | None] | None) -> None:
+        self._validate = validate
+        self.received = 0
+        self.rejected = 0
+        self.last_rejection = ""
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.last_rejection = reason
+
+    def _accepts(self, msg: M) -> bool:
+        reason = self._validate(msg) if self._validate is not None else None
+        if reason is not None:
+            self._reject(reason)
+        return reason is None
+
+
+class StampedInput(_CheckedInput[M]):
     """A stamped input topic, buffered by ``header.stamp`` so a step reads exactly the value it is owed.
 
     ``validate(msg)`` returns a rejection reason or None; rejected messages are counted and never stored.
@@ -83,30 +104,23 @@ class StampedInput(Generic[M]):
         required: bool = True,
         validate: Callable[[M], str | None] | None = None,
     ) -> None:
+        super().__init__(validate)
         self.topic = topic
         self.required = required
-        self._validate = validate
         self._stamps: list[int] = []
         self._msgs: list[M] = []
         self.latest: M | None = None
         self.latest_stamp_ns: int = -1
-        self.rejected = 0
-        self.last_rejection = ""
         self.lost = False
-        self.received = 0
         self.on_arrival: Callable[[], None] = lambda: None
         self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), STATE_QOS)
 
     def _on_message(self, msg: M) -> None:
-        reason = self._validate(msg) if self._validate is not None else None
-        if reason is not None:
-            self.rejected += 1
-            self.last_rejection = reason
+        if not self._accepts(msg):
             return
         t = stamp_to_ns(msg.header.stamp)  # type: ignore[attr-defined]
         if t < self.latest_stamp_ns:
-            self.rejected += 1
-            self.last_rejection = "stamp went backwards"
+            self._reject("stamp went backwards")
             return
         self._stamps.append(t)
         self._msgs.append(msg)
@@ -132,7 +146,7 @@ class StampedInput(Generic[M]):
         return now_ns - self.latest_stamp_ns if self.latest_stamp_ns >= 0 else now_ns
 
 
-class CommandInput(Generic[M]):
+class CommandInput(_CheckedInput[M]):
     """An unstamped command topic (latest valid value wins). Acknowledges every change on ``/lockstep/ack``
     so that a lockstep producer knows the change arrived before the next step (see module docstring)."""
 
@@ -145,30 +159,19 @@ class CommandInput(Generic[M]):
         validate: Callable[[M], str | None] | None = None,
         ack: Callable[[str], None] | None = None,
     ) -> None:
-        self._validate = validate
+        super().__init__(validate)
         self.ack = ack
         self.value: M | None = None
-        self.received = 0
-        self.rejected = 0
-        self.last_rejection = ""
-        self.last_wall = 0.0
-        self.on_change: Callable[[M], None] = lambda msg: None
         self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), COMMAND_QOS)
 
     def _on_message(self, msg: M) -> None:
-        reason = self._validate(msg) if self._validate is not None else None
-        if reason is not None:
-            self.rejected += 1
-            self.last_rejection = reason
+        if not self._accepts(msg):
             return
         self.received += 1
-        self.last_wall = time.monotonic()
         changed = self.value is None or msg != self.value
         self.value = msg
-        if changed:
-            self.on_change(msg)
-            if self.ack is not None:
-                self.ack(self.subscription.topic_name)
+        if changed and self.ack is not None:
+            self.ack(self.subscription.topic_name)
 
 
 class EventPublisher(Generic[M]):
