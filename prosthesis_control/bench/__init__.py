@@ -1,0 +1,91 @@
+"""``prosthesis bench``: every figure is a ratio (or a rate) measured side by side in one run.
+
+Each module measures one concept and returns a :class:`Section` of figures; a figure that cannot be measured is
+``None`` with a note saying why (never a made-up number). :data:`KEYS` is the exact set of figure keys the JSON
+report carries (plus ``machine`` and ``notes``), documented in ``docs/benchmarks.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+KEYS: tuple[str, ...] = (
+    "plant_speedup_vs_solve_ivp",
+    "sweep_speedup_vs_loop",
+    "lockstep_rtf_multiprocess",
+    "lockstep_rtf_composed",
+    "comms_ceiling_multiprocess_steps_per_s",
+    "comms_ceiling_composed_steps_per_s",
+    "hand_rtf_multiprocess",
+    "realtime_jitter_p50_us",
+    "realtime_jitter_p99_us",
+    "recorder_capture_ratio",
+    "recorder_msgs_per_s",
+    "recorder_vs_bare_writer",
+)
+
+
+@dataclass
+class Section:
+    """Figures of one benchmark (keys of :data:`KEYS`), notes for the ones left ``None``, and detail lines."""
+
+    figures: dict[str, float | None] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
+    details: list[str] = field(default_factory=list)
+
+    def put(self, key: str, value: float | None, note: str | None = None) -> None:
+        if key not in KEYS:
+            raise KeyError(f"{key} is not a documented benchmark key")
+        if value is not None and not math.isfinite(value):
+            note = f"measured a non-finite value ({value})" + (f"; {note}" if note else "")
+            value = None
+        self.figures[key] = value
+        if value is None:
+            self.notes[key] = note or "not measured"
+        elif note:
+            self.notes[key] = note
+
+    def fail(self, keys: tuple[str, ...], why: str) -> None:
+        for key in keys:
+            self.put(key, None, why)
+
+
+def ensure_ros_env() -> None:
+    """Loopback-only discovery, and a ROS domain of this run's own unless the caller set one."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if "ROS_DOMAIN_ID" not in os.environ:
+        os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)  # 100..199: clear of the tests' 10..99
+
+
+def machine() -> dict[str, str | int]:
+    info: dict[str, str | int] = {"nproc": os.cpu_count() or 0, "python": platform.python_version(),
+                                  "platform": platform.platform()}
+    try:
+        from importlib.metadata import version
+
+        info["rclpy"] = version("ros-rclpy")
+    except Exception:  # pragma: no cover - metadata missing
+        info["rclpy"] = "unknown"
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            names = [line.split(":", 1)[1].strip() for line in f if line.startswith("model name")]
+        if names:
+            info["cpu"] = names[0]
+    except OSError:  # pragma: no cover - not Linux
+        pass
+    return info
+
+
+def best_of(fn: Callable[[], object], repeat: int) -> float:
+    """Smallest wall time of ``repeat`` calls of ``fn`` [s] (the least disturbed run on a shared machine)."""
+    best = math.inf
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
