@@ -168,3 +168,26 @@ def test_the_graph_outputs_are_finite(runs: dict[str, Observed]) -> None:
     for key in ("contact_force", "measured_force", "motor_angle", "brake_torque", "load_torque"):
         values = np.asarray(list(runs["composed"].series(key).values()), dtype=float)
         assert np.isfinite(values).all(), f"{key} must stay finite"
+
+
+EXTREMES = {
+    "rigid object": {"phalanx_dynamics": {"object": "rigid"}},
+    "pm48 motor": {"stepper_driver": {"gear_ratio": 250.0}, "phalanx_dynamics": {"gear_ratio": 250.0}},
+}
+
+
+@pytest.mark.parametrize("case", sorted(EXTREMES))
+def test_graph_matches_the_jacobi_reference_on_the_extreme_presets(case: str, ros_domain: int) -> None:
+    """The stiffest contact and the paper's weak motor through the real graph: still exactly the in-process run."""
+    overrides = EXTREMES[case]
+    files = ["motor_pm48.yaml"] if case.startswith("pm48") else []
+    scenario = Scenario(duration=0.9, commands=((0.05, 20.0),), name=case)
+    run = run_scenario(GraphSpec(composed=True, overrides=overrides, params_files=files), scenario, deadline=240)
+    reference = simulate(PlantConfig.from_files(files, overrides), scenario, "jacobi")
+    series = run.commanders["/finger"].watch.series
+    for key in ("contact_force", "motor_angle"):
+        graph = {round(t, 6): v for t, v in zip(series[key].t, series[key].values, strict=True)}
+        sim = sim_series(reference, key)
+        keys = sorted(set(graph) & set(sim))
+        assert len(keys) > 0.8 * scenario.duration / STEP
+        assert all(graph[t] == sim[t] for t in keys), f"{case}: {key} departs from the in-process Jacobi run"
