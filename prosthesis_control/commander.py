@@ -81,17 +81,20 @@ class Watcher:
 
 
 class Commander(Node):
-    """Sends ``(time [s], target [N])`` commands to one finger's ``grasp/command``; watches its topics."""
+    """Sends ``(time [s], target [N])`` commands to one finger's ``grasp/command``; watches its topics unless
+    ``watch=False`` (seven 1 kHz subscriptions cost about as much CPU as a plant node: runs that record a bag, and
+    the benchmarks, do without)."""
 
     def __init__(self, commands: Sequence[tuple[float, float]], *, namespace: str = "/finger",
-                 mode: str = "lockstep", name: str = "grasp_commander", **node_options: Any) -> None:
+                 mode: str = "lockstep", name: str = "grasp_commander", watch: bool = True,
+                 **node_options: Any) -> None:
         super().__init__(name, **node_options)
         ns = namespace.rstrip("/")
         self.pending = sorted((round(t * NS_PER_S), float(f)) for t, f in commands)
         self.sent: list[tuple[float, float]] = []
         self.controller_progress = StampedInput(self, JointState, f"{ns}/motor/command", required=False)
         self.command = EventPublisher(self, Float64, f"{ns}/grasp/command", consumer_progress=self.controller_progress)
-        self.watch = Watcher(self, ns)
+        self.watch = Watcher(self, ns) if watch else None
         self.now_ns = 0
         self.start_ns: int | None = None
         self.participant = Participant(self, step=self._step, publish_initial=self._on_start,

@@ -43,6 +43,7 @@ def run_scenario(
     *,
     deadline: float = 300.0,
     during: Callable[[Graph, dict[str, Commander]], None] | None = None,
+    watch: bool = True,
 ) -> GraphRun:
     """Bring ``spec`` up, play ``scenario`` on every finger, stop at ``scenario.duration`` of sim time.
 
@@ -57,7 +58,8 @@ def run_scenario(
     executor = make_executor(context)
     try:
         commanders = {
-            ns: Commander(scenario.commands, namespace=ns, mode=spec.mode, name=name.strip("/"), context=context)
+            ns: Commander(scenario.commands, namespace=ns, mode=spec.mode, name=name.strip("/"), watch=watch,
+                          context=context)
             for ns, name in zip(spec.namespaces(), names, strict=True)
         }
         for node in commanders.values():

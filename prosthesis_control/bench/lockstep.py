@@ -57,7 +57,7 @@ def graph_rtf(spec: Any, duration: float, deadline: float = 600.0) -> float | No
         del graph
         samples.append((time.monotonic(), min(c.now_ns for c in commanders.values())))
 
-    run = run_scenario(spec, grasp(duration), deadline=deadline, during=during)
+    run = run_scenario(spec, grasp(duration), deadline=deadline, during=during, watch=False)
     samples.append((time.monotonic() - 0.0, round(run.sim_time * 1e9)))
     return rate(samples[:-1]) if len(samples) > 2 else None
 
@@ -105,7 +105,7 @@ def comms_ceiling(composed: bool, steps: int, deadline: float = 300.0) -> float 
             folder = Path(tmp)
             clock_file = write_params_file(clock, folder)
             commander = Commander(grasp(duration).commands, namespace=ns, mode="lockstep",
-                                  name=COMMANDER.strip("/"), context=context)
+                                  name=COMMANDER.strip("/"), watch=False, context=context)
             executor.add_node(commander)
             me = [sys.executable, "-m", "prosthesis_control.bench.dummy_graph"]
             quiet: dict[str, Any] = {"env": env, "stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL,

@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"demo: node graph ({'composed' if args.composed else 'one process per node'}, lockstep 1 ms), "
           f"grasp {args.target:g} N, hold {args.hold:g} s on the brake, release; recording {bag}", flush=True)
     try:
-        result = run_scenario(spec, scenario)
+        result = run_scenario(spec, scenario, watch=False)
     except GraphError as exc:
         print(f"demo: {exc} (node logs in {folder / 'logs'})", file=sys.stderr)
         return 1
