@@ -95,9 +95,19 @@ def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
                  "participants": spec.participants(), "use_sim_time": False, **spec.overrides.get("sim_clock", {})}
         launches.append(NodeLaunch("sim_clock", "/", clock))
     if spec.record:
+        # lockstep: the recorder is a participant that acknowledges t_0 only once it receives every per-step
+        # topic, so sim_clock steps only when the whole run will be recorded (bag_recorder module docstring)
+        from prosthesis_control.bags.topics import CONTROLLER_STEP_TOPICS, PLANT_STEP_TOPICS
+
+        lockstep = spec.mode == "lockstep"
+        step_topics = [*PLANT_STEP_TOPICS, *(CONTROLLER_STEP_TOPICS if spec.controller else ())]
         rec = {"output": spec.record, "storage": spec.storage, "namespaces": spec.namespaces(),
-               "use_sim_time": spec.mode == "lockstep", **spec.overrides.get("bag_recorder", {})}
+               "use_sim_time": lockstep, "lockstep": lockstep, "step_topics": step_topics,
+               **spec.overrides.get("bag_recorder", {})}
         launches.insert(0, NodeLaunch("bag_recorder", "/", rec))
+        for launch in launches:
+            if lockstep and launch.name == "sim_clock" and rec["lockstep"]:
+                launch.params["participants"] = [*launch.params["participants"], "/bag_recorder"]
     return launches
 
 
@@ -182,6 +192,11 @@ class Graph:
             [sys.executable, "-m", "prosthesis_control.composed", str(plan_file)],
             env=self.env, stdout=self._log("composed"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         )
+
+    def participants(self) -> list[str]:
+        """Every lockstep participant sim_clock waits for (the recorder included when recording)."""
+        clock = next((x for x in self.launches if x.name == "sim_clock"), None)
+        return list(clock.params["participants"]) if clock is not None else []
 
     def kill(self, fqn: str, sig: int = signal.SIGKILL) -> None:
         """Fault injection: end one node's process (multi-process graphs only)."""

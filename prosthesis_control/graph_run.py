@@ -13,14 +13,32 @@ from dataclasses import dataclass, field, replace
 
 import rclpy
 from rclpy.context import Context
+from rclpy.node import Node
 from rclpy.utilities import try_shutdown
+from sensor_msgs.msg import TimeReference
 
 from prosthesis_control.commander import Commander
 from prosthesis_control.graph import Graph, GraphSpec
+from prosthesis_sim.nodes.lockstep import DONE_TOPIC, SYNC_QOS, stamp_to_ns
 from prosthesis_sim.nodes.runtime import default_to_loopback, make_executor
 from prosthesis_sim.simulate import Scenario
 
 COMMANDER = "/grasp_commander"
+END_PATIENCE = 15.0  # wall seconds the participants get to finish the last step before the graph stops
+
+
+class _Progress:
+    """The last step each lockstep participant reported done."""
+
+    def __init__(self, node: Node) -> None:
+        self.done: dict[str, int] = {}
+        node.create_subscription(TimeReference, DONE_TOPIC, self._on_done, SYNC_QOS)
+
+    def _on_done(self, msg: TimeReference) -> None:
+        self.done[msg.source] = max(self.done.get(msg.source, -1), stamp_to_ns(msg.header.stamp))
+
+    def all_done(self, participants: set[str], t_ns: int) -> bool:
+        return all(self.done.get(p, -1) >= t_ns for p in participants)
 
 
 class GraphError(RuntimeError):
@@ -64,13 +82,14 @@ def run_scenario(
         }
         for node in commanders.values():
             executor.add_node(node)
+        progress = _Progress(next(iter(commanders.values()))) if spec.mode == "lockstep" else None
         with Graph(spec) as graph:
             start = time.monotonic()
 
             def finished() -> bool:
                 return all(c.elapsed >= scenario.duration - 1e-9 for c in commanders.values())
 
-            while not finished():
+            def spin() -> None:
                 executor.spin_once(timeout_sec=0.05)
                 if during is not None:
                     during(graph, commanders)
@@ -79,7 +98,16 @@ def run_scenario(
                     raise GraphError(f"graph processes exited early: {died}")
                 if time.monotonic() - start > deadline:
                     raise GraphError(f"scenario not finished after {deadline} s of wall time")
+
+            while not finished():
+                spin()
             wall = time.monotonic() - start
+            if progress is not None:  # let every live participant (a recorder too) finish the last step
+                everyone = set(graph.participants()) - graph.expected_exits
+                end_ns = round(scenario.duration * 1e9)
+                patience = time.monotonic() + END_PATIENCE
+                while not progress.all_done(everyone, end_ns) and time.monotonic() < patience:
+                    spin()
             codes = graph.failed()
         return GraphRun(commanders, wall, scenario.duration, codes)
     finally:

@@ -121,3 +121,12 @@ def spec_for_suffix(full_name: str) -> TopicSpec | None:
         if not spec.is_absolute and full_name.endswith("/" + spec.name):
             return spec
     return None
+
+
+#: lockstep: topics the plant nodes publish exactly once per step (all stamped with the step's end time)
+PLANT_STEP_TOPICS: tuple[str, ...] = (
+    "motor/joint_states", "motor/phases", "motor/load", "brake/state", "joint_states", "contact/wrench",
+    "fingertip/wrench",
+)  # fmt: skip
+#: lockstep: topics grasp_controller publishes exactly once per step (motor/command stamped, the rest not)
+CONTROLLER_STEP_TOPICS: tuple[str, ...] = ("motor/command", "motor/enable", "brake/command", "grasp/state")

@@ -8,6 +8,14 @@ Parameters (all settable with ``-p``; ``prosthesis record`` sets them from its f
   topics in ``namespace`` plus ``/clock`` and ``/diagnostics`` (``prosthesis_control.bags.topics``).
 - ``all_topics`` (bool): record every topic discovered on the graph (hidden ``_``-topics excluded).
 - ``namespace`` (string): finger namespace; empty = this node's namespace.
+- ``namespaces`` (string array): several finger namespaces (one graph, several fingers); when given it
+  replaces ``namespace``: relative topics (and the default contract list) are recorded in every one of them.
+- ``lockstep`` (bool, false): join the lockstep handshake of ``sim_clock`` (see below); the graph bring-up
+  sets it, and adds this node's name to ``sim_clock``'s ``participants``.
+- ``step_topics`` (string array): with ``lockstep``, the topics every step publishes exactly once (relative
+  names resolve in every namespace); the stamped ones gate the handshake, all of them drop start-up repeats.
+- ``input_timeout`` (s, 1.0): with ``lockstep``, how long a step waits for a gating topic before it is marked
+  lost (the graph goes on; the topic rejoins with its next message). The start-up step t_0 never times out.
 - ``queue_depth`` (int, 1000): KEEP_LAST depth of every subscription, so a lockstep burst of ~1000 msg/s per
   topic is absorbed while the writer runs.
 - ``flush_interval`` (s, 0.5): the longest span of recording a SIGKILL can lose (see BagWriter).
@@ -22,8 +30,24 @@ publishers change. The offered QoS profiles are stored with the topic, which is 
 first message (so the profiles of the publishers that sent it are known).
 
 Timestamps: like rosbag2, the bag stores the receive time, read from this node's clock: wall time by
-default, simulation time (``/clock``) with ``use_sim_time:=true``, which makes lockstep bags repeatable
-(a message handled before the ``/clock`` tick of its own step carries the previous step's time).
+default, simulation time (``/clock``) with ``use_sim_time:=true`` (a message handled before the ``/clock``
+tick of its own step then carries the previous step's time).
+
+Lockstep (``lockstep:=true``), for deterministic bags:
+
+- the recorder is a lockstep participant (``/lockstep/done``, source = its FQN, no step work). It
+  acknowledges ``/clock`` = t_k once every stamped ``step_topics`` topic has been received stamped t_k, so it
+  is subscribed and matched before the first step (t_0 repeats until then) and never falls behind a step;
+- the bag time of a stamped message (first field a ``std_msgs/Header`` or a ``builtin_interfaces/Time``:
+  JointState, WrenchStamped, Clock, DiagnosticArray, ...) is its ``header.stamp`` (``clock`` for
+  ``/clock``), read from the CDR bytes; an unstamped message (String, Bool, Float64) gets the current
+  step's time: the newest of the ``/clock`` ticks and of the stamps seen on the step topics, and so does
+  ``/diagnostics`` (its stamps come from each node's own clock: wall time for sim_clock). A message can
+  arrive before the ``/clock`` tick of its own step; the stamp makes its bag time independent of that;
+- start-up repeats are dropped: while t_0 repeats, every participant republishes its initial outputs, so a
+  ``step_topics`` message (or ``/clock``) with the same bag time as the previous one on its topic (and for
+  an unstamped one, the same bytes) is not recorded again. Each step topic then holds steps + 1 messages;
+- on SIGINT/SIGTERM the recorder spins up to 0.5 s more for the messages of the last tick it saw.
 
 Losses: rclpy reports DDS-level losses through the ``message_lost`` event; they, write errors and rejected
 CDR are counted, published on ``/diagnostics`` (WARN when non-zero) and printed in the closing summary line.
@@ -36,6 +60,7 @@ import gc
 import importlib
 import signal
 import sqlite3
+import struct
 import sys
 import threading
 import time
@@ -62,10 +87,42 @@ from rclpy.subscription import Subscription
 from rclpy.task import Future
 from rclpy.utilities import ok, try_shutdown
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import TimeReference
 
 from prosthesis_control.bags.reader import cdr_decodes
 from prosthesis_control.bags.topics import default_topics, msgtype_for, resolve_name
-from prosthesis_control.bags.writer import DEFAULT_FLUSH_INTERVAL, BagWriter, BagWriterError, check_storage
+from prosthesis_control.bags.writer import (
+    DEFAULT_FLUSH_INTERVAL,
+    BagWriter,
+    BagWriterError,
+    check_storage,
+    jazzy_typestore,
+)
+from prosthesis_sim.nodes.lockstep import DONE_TOPIC, SYNC_QOS, ns_to_stamp, stamp_to_ns
+
+STAMP_TYPES = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
+
+
+def is_stamped(msgtype: str) -> bool:
+    """True when the first field of ``msgtype`` is a Header or a Time (the CDR then starts with the stamp)."""
+    try:
+        fields = jazzy_typestore().fielddefs[msgtype][1]
+    except KeyError:
+        return False
+    if not fields:
+        return False
+    _, (_, detail) = fields[0]
+    return isinstance(detail, str) and detail in STAMP_TYPES
+
+
+def cdr_stamp_ns(data: bytes) -> int | None:
+    """The leading stamp (sec int32, nanosec uint32) of a CDR-encoded stamped message, in ns."""
+    if len(data) < 12:
+        return None
+    fmt = "<iI" if data[1] & 1 else ">iI"  # encapsulation id: CDR_LE = 0x0001, CDR_BE = 0x0000
+    sec, nanosec = struct.unpack_from(fmt, data, 4)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 def import_message_class(msgtype: str) -> Any:
@@ -153,7 +210,14 @@ class BagRecorder(Node):
         topic_list = [str(t) for t in (declare("topics", [], "topics to record (empty: contract)", True) or [])]
         self.all_topics = bool(declare("all_topics", False, "record every discovered topic"))
         ns = str(declare("namespace", "", "finger namespace (empty: node namespace)")) or self.get_namespace()
-        self.namespace = ns
+        ns_list = [str(n) for n in (declare("namespaces", [], "finger namespaces (replace namespace)", True)
+                                    or [])]
+        self.namespaces = ns_list or [ns]
+        self.namespace = self.namespaces[0]
+        self.lockstep = bool(declare("lockstep", False, "join the lockstep handshake; bag time = header.stamp"))
+        step_list = [str(t) for t in (declare("step_topics", [], "topics published once per lockstep step", True)
+                                      or [])]
+        self.input_timeout = float(declare("input_timeout", 1.0, "lockstep: wait for a gating topic [s]"))
         self.queue_depth = int(declare("queue_depth", 1000, "KEEP_LAST depth of each subscription"))
         flush_interval = float(declare("flush_interval", DEFAULT_FLUSH_INTERVAL, "max seconds lost on a crash"))
         self.verify_cdr = bool(declare("verify_cdr", False, "decode every message with rosbags and count failures"))
@@ -177,8 +241,11 @@ class BagRecorder(Node):
         self._writer_error: BaseException | None = None
         self._writer_thread = threading.Thread(
             target=self._write_loop,
-            args=(out, flush_interval, {"prosthesis_stack.timestamps": "receive time, node clock",
-                                        "prosthesis_stack.use_sim_time": use_sim_time}),
+            args=(out, flush_interval, {
+                "prosthesis_stack.timestamps": (
+                    "lockstep: header.stamp of stamped messages, step time of unstamped ones"
+                    if self.lockstep else "receive time, node clock"),
+                "prosthesis_stack.use_sim_time": use_sim_time}),
             name="bag_writer",
             daemon=True,
         )
@@ -192,10 +259,35 @@ class BagRecorder(Node):
             self._wanted: dict[str, str | None] = {}
         elif topic_list:
             self._wanted = {
-                (full := resolve_name(t, ns)): msgtype_for(full, ns) for t in topic_list
+                (full := resolve_name(t, n)): msgtype_for(full, n) for n in self.namespaces for t in topic_list
             }
         else:
-            self._wanted = dict(default_topics(ns))
+            self._wanted = {}
+            for n in self.namespaces:
+                self._wanted.update(default_topics(n))
+
+        # lockstep state (executor thread only)
+        self._now_ns = -1
+        self._t0_ns: int | None = None
+        self._pending: int | None = None
+        self._pending_wall = 0.0
+        self._stamped: dict[str, bool] = {}
+        self._step_topics = {resolve_name(t, n) for n in self.namespaces for t in step_list}
+        self._step_topics.add("/clock")
+        self._last_step_msg: dict[str, tuple[int, bytes]] = {}
+        self._gate: dict[str, int] = {}
+        self._gate_lost: set[str] = set()
+        self.repeats_dropped = 0
+        self.steps_acknowledged = 0
+        if self.lockstep:
+            for topic in sorted(self._step_topics - {"/clock"}):
+                msgtype = self._wanted.get(topic) or msgtype_for(topic, self.namespace)
+                if msgtype is not None and is_stamped(msgtype):
+                    self._gate[topic] = -1
+                    self._wanted.setdefault(topic, msgtype)  # a gating topic must be recorded
+            self._done_pub = self.create_publisher(TimeReference, DONE_TOPIC, SYNC_QOS)
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, SYNC_QOS)
+            self.create_timer(0.05, self._check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -271,7 +363,14 @@ class BagRecorder(Node):
         if self._closed:
             return
         self.counts.received += 1
-        stamp = self.get_clock().now().nanoseconds
+        if self.lockstep:
+            lockstep_stamp = self._lockstep_stamp(topic, data)
+            if lockstep_stamp is None:
+                self.repeats_dropped += 1
+                return
+            stamp = lockstep_stamp
+        else:
+            stamp = self.get_clock().now().nanoseconds
         if topic not in self._announced:
             self._announced.add(topic)
             self._queue.append((topic, -1, b"", self._subs[topic].offered))
@@ -279,6 +378,82 @@ class BagRecorder(Node):
         depth = len(self._queue)
         if depth > self.max_backlog:
             self.max_backlog = depth
+
+    # -- lockstep ------------------------------------------------------------------------------------------
+
+    def _lockstep_stamp(self, topic: str, data: bytes) -> int | None:
+        """Bag time of a message in lockstep, or None for a start-up repeat (see the module docstring)."""
+        stamped = self._stamped.get(topic)
+        if stamped is None:
+            # /diagnostics stamps come from each node's own clock (sim_clock's is the wall clock): step time
+            stamped = self._stamped[topic] = topic != "/diagnostics" and is_stamped(self._subs[topic].msgtype)
+        t = cdr_stamp_ns(data) if stamped else None
+        if t is None:
+            t = max(self._now_ns, 0)
+        if topic in self._step_topics:
+            last = self._last_step_msg.get(topic)
+            if last is not None and last[0] == t and (stamped or last[1] == data):
+                return None
+            self._last_step_msg[topic] = (t, b"" if stamped else data)
+            if stamped and t > self._now_ns:
+                self._now_ns = t
+        if topic in self._gate:
+            if t > self._gate[topic]:
+                self._gate[topic] = t
+            self._gate_lost.discard(topic)
+            if self._pending is not None and t >= self._pending:
+                self._poke()
+        return t
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        if self._closed:
+            return
+        t = stamp_to_ns(msg.clock)
+        if self._t0_ns is None:
+            self._t0_ns = t
+        if t > self._now_ns:
+            self._now_ns = t
+        if self._pending is None or t >= self._pending:
+            self._pending = t
+            self._pending_wall = time.monotonic()
+        self._poke()
+
+    def _poke(self) -> None:
+        t = self._pending
+        if t is None:
+            return
+        lost = self._gate_lost
+        for topic, latest in self._gate.items():
+            if latest < t and topic not in lost:
+                return
+        self._pending = None
+        self.steps_acknowledged += 1
+        done = TimeReference(source=self.get_fully_qualified_name())
+        done.header.stamp = ns_to_stamp(t)
+        done.time_ref = done.header.stamp
+        try:
+            self._done_pub.publish(done)
+        except Exception:  # the context is shut down (SIGINT) while the last step drains: still record it
+            if ok():
+                raise
+
+    def _check_timeout(self) -> None:
+        """A gating topic silent for ``input_timeout`` (after t_0) is marked lost, so the graph goes on."""
+        t = self._pending
+        if t is None or self._closed or t == self._t0_ns:
+            return
+        if time.monotonic() - self._pending_wall < self.input_timeout:
+            return
+        missing = sorted(topic for topic, latest in self._gate.items() if latest < t and topic not in self._gate_lost)
+        if missing:
+            self.get_logger().warning(f"no message stamped {t / 1e9:.3f} s on {', '.join(missing)}; going on")
+            self._gate_lost.update(missing)
+        self._poke()
+
+    def caught_up(self) -> bool:
+        """Lockstep: every gating topic has arrived for the last /clock tick seen (nothing in flight)."""
+        return self._pending is None or all(
+            latest >= self._pending or topic in self._gate_lost for topic, latest in self._gate.items())
 
     def _write_loop(self, out: str, flush_interval: float, custom: dict[str, str]) -> None:
         """Writer thread: open the bag, drain the queue into it, flush every flush_interval, close it."""
@@ -364,11 +539,20 @@ class BagRecorder(Node):
             f"bag_recorder: {self.writer.message_count} messages on {len(self.writer.topics)} topics "
             f"in {time.monotonic() - self._started:.1f} s -> {self.writer.path} ({self.storage}); "
             f"lost {c.lost}, write errors {c.write_errors}, undecodable {c.undecodable}"
+            + (f"; lockstep: {self.steps_acknowledged} ticks acknowledged, {self.repeats_dropped} start-up "
+               f"repeats dropped" if self.lockstep else "")
         )
 
     @property
     def subscribed_topics(self) -> dict[str, str]:
         return {t: s.msgtype for t, s in self._subs.items()}
+
+    def destroy_node(self) -> None:
+        """Close the bag first (composed graphs destroy their nodes without calling :meth:`close`)."""
+        try:
+            self.close()
+        finally:
+            super().destroy_node()
 
     def close(self) -> None:
         """Stop recording and close the bag (summary, index, metadata.yaml). Idempotent."""
@@ -430,6 +614,10 @@ def spin_recorder(recorder: BagRecorder, flag: StopFlag, duration: float | None 
         recorder.create_timer(duration, flag, clock=Clock(clock_type=ClockType.STEADY_TIME))
     try:
         spin_until(executor, flag)
+        if recorder.lockstep and ok():  # messages of the last tick may still be in flight
+            deadline = time.monotonic() + 0.5
+            while not recorder.caught_up() and time.monotonic() < deadline:
+                executor.spin_until_future_complete(Future(), timeout_sec=0.02)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
