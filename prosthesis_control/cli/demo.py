@@ -47,8 +47,10 @@ def read_run(bag: Path, namespace: str = "/finger") -> RunSeries:
     series: dict[str, dict[int, float]] = {"contact": {}, "measured": {}, "brake": {}}
     power: list[tuple[int, float]] = []
     state_changes: list[tuple[int, str]] = []
+    wanted = {f"{ns}/{t}" for t in ("grasp/state", "contact/wrench", "fingertip/wrench", "brake/state",
+                                     "motor/phases")}
     with open_bag(bag) as reader:
-        for m in reader.messages():
+        for m in reader.messages(wanted):
             msg = m.msg
             topic = m.topic.removeprefix(ns + "/")
             if topic == "grasp/state":
