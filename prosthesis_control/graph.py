@@ -193,11 +193,6 @@ class Graph:
             env=self.env, stdout=self._log("composed"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         )
 
-    def participants(self) -> list[str]:
-        """Every lockstep participant sim_clock waits for (the recorder included when recording)."""
-        clock = next((x for x in self.launches if x.name == "sim_clock"), None)
-        return list(clock.params["participants"]) if clock is not None else []
-
     def kill(self, fqn: str, sig: int = signal.SIGKILL) -> None:
         """Fault injection: end one node's process (multi-process graphs only)."""
         self.expected_exits.add(fqn)

@@ -19,7 +19,7 @@ from sensor_msgs.msg import TimeReference
 
 from prosthesis_control.commander import Commander
 from prosthesis_control.graph import Graph, GraphSpec
-from prosthesis_sim.nodes.lockstep import DONE_TOPIC, SYNC_QOS, stamp_to_ns
+from prosthesis_sim.nodes.lockstep import FINISHED_TOPIC, LATCHED_QOS
 from prosthesis_sim.nodes.runtime import default_to_loopback, make_executor
 from prosthesis_sim.simulate import Scenario
 
@@ -27,18 +27,16 @@ COMMANDER = "/grasp_commander"
 END_PATIENCE = 15.0  # wall seconds the participants get to finish the last step before the graph stops
 
 
-class _Progress:
-    """The last step each lockstep participant reported done."""
+class _EndOfRun:
+    """sim_clock's one ``/lockstep/finished`` message: every live participant (a recorder too) finished the
+    last step, so the graph may stop without losing that step's messages."""
 
     def __init__(self, node: Node) -> None:
-        self.done: dict[str, int] = {}
-        node.create_subscription(TimeReference, DONE_TOPIC, self._on_done, SYNC_QOS)
+        self.reached = False
+        node.create_subscription(TimeReference, FINISHED_TOPIC, self._on_finished, LATCHED_QOS)
 
-    def _on_done(self, msg: TimeReference) -> None:
-        self.done[msg.source] = max(self.done.get(msg.source, -1), stamp_to_ns(msg.header.stamp))
-
-    def all_done(self, participants: set[str], t_ns: int) -> bool:
-        return all(self.done.get(p, -1) >= t_ns for p in participants)
+    def _on_finished(self, msg: TimeReference) -> None:
+        self.reached = True
 
 
 class GraphError(RuntimeError):
@@ -82,7 +80,7 @@ def run_scenario(
         }
         for node in commanders.values():
             executor.add_node(node)
-        progress = _Progress(next(iter(commanders.values()))) if spec.mode == "lockstep" else None
+        end_of_run = _EndOfRun(next(iter(commanders.values()))) if spec.mode == "lockstep" else None
         with Graph(spec) as graph:
             start = time.monotonic()
 
@@ -102,12 +100,9 @@ def run_scenario(
             while not finished():
                 spin()
             wall = time.monotonic() - start
-            if progress is not None:  # let every live participant (a recorder too) finish the last step
-                everyone = set(graph.participants()) - graph.expected_exits
-                end_ns = round(scenario.duration * 1e9)
-                patience = time.monotonic() + END_PATIENCE
-                while not progress.all_done(everyone, end_ns) and time.monotonic() < patience:
-                    spin()
+            patience = time.monotonic() + END_PATIENCE
+            while end_of_run is not None and not end_of_run.reached and time.monotonic() < patience:
+                spin()
             codes = graph.failed()
         return GraphRun(commanders, wall, scenario.duration, codes)
     finally:

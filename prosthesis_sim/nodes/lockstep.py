@@ -39,6 +39,7 @@ from prosthesis_sim.nodes.guard import guarded
 NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
 ACK_TOPIC = "/lockstep/ack"
+FINISHED_TOPIC = "/lockstep/finished"  # sim_clock, once, when every participant finished the step at end_time
 
 # CONTRACT.md: state topics RELIABLE, KEEP_LAST, depth 10; commands subscribed RELIABLE depth 10.
 STATE_QOS = QoSProfile(
@@ -50,6 +51,8 @@ STATE_QOS = QoSProfile(
 COMMAND_QOS = STATE_QOS
 # The lockstep channel must never drop a tick or an acknowledgement.
 SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 M = TypeVar("M")
 

@@ -20,6 +20,8 @@ from prosthesis_sim.nodes import diagnostics as diag
 from prosthesis_sim.nodes.guard import guarded
 from prosthesis_sim.nodes.lockstep import (
     DONE_TOPIC,
+    FINISHED_TOPIC,
+    LATCHED_QOS,
     NS_PER_S,
     SYNC_QOS,
     ns_to_stamp,
@@ -47,7 +49,9 @@ class SimClock(Node):
         self._wall_start = time.monotonic()
         self._sim_start = self.t_ns
         self._held = False
+        self._finished_sent = False
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
+        self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
         self.create_subscription(TimeReference, DONE_TOPIC, guarded(self, self._on_done), SYNC_QOS)
         self.create_timer(0.02, guarded(self, self._on_wall_timer), clock=steady_clock())
         diag.Diagnostics(self, self._report)
@@ -72,6 +76,11 @@ class SimClock(Node):
             self.started = True
             self.get_logger().info(f"all {len(self.expected)} participants ready; stepping")
         if self.end_ns is not None and self.t_ns >= self.end_ns:
+            if not self._finished_sent:  # every live participant finished the last step
+                msg = TimeReference(source=self.get_fully_qualified_name())
+                msg.header.stamp = ns_to_stamp(self.t_ns)
+                self._finished.publish(msg)
+                self._finished_sent = True
             self._held = True
             return
         if self.params.real_time_factor > 0 and not self._due():
