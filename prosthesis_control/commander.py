@@ -87,7 +87,7 @@ class Commander(Node):
 
     def __init__(self, commands: Sequence[tuple[float, float]], *, namespace: str = "/finger",
                  mode: str = "lockstep", name: str = "grasp_commander", watch: bool = True,
-                 **node_options: Any) -> None:
+                 listeners: int = 1, **node_options: Any) -> None:
         super().__init__(name, **node_options)
         ns = namespace.rstrip("/")
         self.pending = sorted((round(t * NS_PER_S), float(f)) for t, f in commands)
@@ -97,8 +97,10 @@ class Commander(Node):
         self.watch = Watcher(self, ns) if watch else None
         self.now_ns = 0
         self.start_ns: int | None = None
+        # in lockstep the run starts only once grasp/command reaches all its listeners (a recorder too)
         self.participant = Participant(self, step=self._step, publish_initial=self._on_start,
-                                       inputs=[self.controller_progress], events=[self.command], mode=mode)
+                                       inputs=[self.controller_progress], events=[self.command], mode=mode,
+                                       ready=lambda: self.command.publisher.get_subscription_count() >= listeners)
 
     def _on_start(self, t0_ns: int) -> None:
         """Command times count from t_0 of /clock (lockstep); in realtime from the first tick at which the

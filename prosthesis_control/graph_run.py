@@ -75,7 +75,7 @@ def run_scenario(
     try:
         commanders = {
             ns: Commander(scenario.commands, namespace=ns, mode=spec.mode, name=name.strip("/"), watch=watch,
-                          context=context)
+                          listeners=2 if spec.record else 1, context=context)
             for ns, name in zip(spec.namespaces(), names, strict=True)
         }
         for node in commanders.values():

@@ -240,8 +240,10 @@ StepFn = Callable[[int, int], None]
 class Participant:
     """Drives a node's ``step(t_from_ns, t_to_ns)`` in lockstep with ``/clock``, or from a wall-clock timer.
 
-    ``publish_initial(t0_ns)`` publishes the node's initial outputs stamped t_0. The step function reads its
-    inputs with ``StampedInput.at(t_from_ns)`` (lockstep) and publishes outputs stamped ``t_to_ns``.
+    ``publish_initial(t0_ns)`` publishes the node's initial outputs stamped t_0; the node acknowledges t_0 once its
+    inputs have arrived and ``ready()`` holds (e.g. a publisher has matched all the subscribers it must reach).
+    The step function reads its inputs with ``StampedInput.at(t_from_ns)`` (lockstep) and publishes outputs
+    stamped ``t_to_ns``.
     """
 
     def __init__(
@@ -255,6 +257,7 @@ class Participant:
         mode: str = "lockstep",
         rate_hz: float = 1000.0,
         input_timeout: float = 3.0,
+        ready: Callable[[], bool] = lambda: True,
     ) -> None:
         self.node = node
         self.mode = mode
@@ -263,6 +266,7 @@ class Participant:
         self.inputs = list(inputs)
         self.events = list(events)
         self.input_timeout = input_timeout
+        self._ready = ready
         self.t_prev: int | None = None
         self.current_from = 0
         self.pending: int | None = None
@@ -324,7 +328,7 @@ class Participant:
             return
         if not self._started:
             t0 = self.t_prev
-            if self._inputs_ready(t0) and self._events_settled(t0):
+            if self._ready() and self._inputs_ready(t0) and self._events_settled(t0):
                 self._send_done(t0)
             return
         if self._finishing is not None:
