@@ -19,7 +19,6 @@ the power law, ``k = k_nominal * (1 mm)^(1 - n)`` [N/m^n].
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import Any
 
 import yaml
 
+from prosthesis_sim.config import config_dir
 from prosthesis_sim.errors import ConfigError
 from prosthesis_sim.params import from_mapping, param, positive, require, validate
 
@@ -118,14 +118,6 @@ def tangential_force(
 
 
 # --- presets ----------------------------------------------------------------------------------------
-
-
-def config_dir() -> Path:
-    """The package's ``config/`` folder: the source tree, else ``share/prosthesis_stack/config``."""
-    here = Path(__file__).resolve().parents[2] / "config"
-    if here.is_dir():
-        return here
-    return Path(sys.prefix) / "share" / "prosthesis_stack" / "config"
 
 
 def load_presets(path: Path | None = None) -> dict[str, dict[str, Any]]:

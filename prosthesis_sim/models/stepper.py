@@ -49,7 +49,6 @@ viscous + Coulomb + brake friction loss + change of kinetic energy + change of m
 from __future__ import annotations
 
 import math
-import sys
 import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,6 +57,7 @@ from typing import Any
 
 import yaml
 
+from prosthesis_sim.config import config_dir
 from prosthesis_sim.errors import ConfigError
 from prosthesis_sim.models.driver import (
     DriverParams,
@@ -800,16 +800,6 @@ def compare_solvers(motor: StepperParams, driver: DriverParams, target: float, d
 
 
 # -------------------------------------------------------------------------------------------------- presets
-def config_dir() -> Path:
-    """The package's ``config/`` directory (source tree first, then the installed share directory)."""
-    candidates = [Path(__file__).resolve().parents[2] / "config",
-                  Path(sys.prefix) / "share" / "prosthesis_stack" / "config"]
-    for candidate in candidates:
-        if candidate.is_dir():
-            return candidate
-    raise ConfigError("config directory not found; looked in " + ", ".join(str(c) for c in candidates))
-
-
 _IGNORED_KEYS = frozenset({"use_sim_time"})
 
 
