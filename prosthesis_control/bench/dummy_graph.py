@@ -17,12 +17,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, String
 
@@ -35,7 +32,7 @@ from prosthesis_sim.nodes.lockstep import (
     StampedInput,
     ns_to_stamp,
 )
-from prosthesis_sim.nodes.runtime import default_to_loopback, make_executor, spin
+from prosthesis_sim.nodes.runtime import run_nodes
 
 ROLES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "grasp_controller")
 JOINTS = ("mcp", "pip", "dip")
@@ -122,24 +119,10 @@ def _build(plan: list[dict[str, str]]) -> list[Node]:
 
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
-    default_to_loopback()
-    composed = args[:1] == ["--composed"]
-    rclpy.init(args=None if composed else args)
-    try:
-        nodes = _build(json.loads(Path(args[1]).read_text())) if composed else [DummyNode(args[0])]
-        executor = make_executor()
-        for node in nodes:
-            executor.add_node(node)
-        try:
-            spin(executor)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        finally:
-            for node in nodes:
-                node.destroy_node()
-        return 0
-    finally:
-        try_shutdown()
+    if args[:1] == ["--composed"]:
+        plan = json.loads(Path(args[1]).read_text())
+        return run_nodes("dummy_graph", lambda: _build(plan), [])
+    return run_nodes("dummy_graph", lambda: [DummyNode(args[0])], args)
 
 
 if __name__ == "__main__":

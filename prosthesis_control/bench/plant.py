@@ -29,19 +29,9 @@ LOAD_TORQUE = -0.02  # N*m: the rods' pull on the shaft while closing in free ai
 
 def merge(segments: Sequence[Any]) -> list[Any]:
     """Consecutive segments with identical inputs joined (as :func:`reference_trajectory` does)."""
-    from prosthesis_sim.models.stepper import Segment
+    from prosthesis_sim.models.stepper import merge_segments
 
-    merged: list[Segment] = []
-    for seg in segments:
-        last = merged[-1] if merged else None
-        if last is not None and (last.i_ref_a, last.i_ref_b, last.load_torque, last.load_stiffness,
-                                 last.theta_start) == (seg.i_ref_a, seg.i_ref_b, seg.load_torque,
-                                                       seg.load_stiffness, seg.theta_start):
-            merged[-1] = Segment(last.t0, seg.t1, last.i_ref_a, last.i_ref_b, last.load_torque,
-                                 last.load_stiffness, last.theta_start)
-        else:
-            merged.append(seg)
-    return merged
+    return merge_segments(segments)
 
 
 def solve_segments(motor: Any, driver: Any, merged: Sequence[Any], y0: Sequence[float], method: str,

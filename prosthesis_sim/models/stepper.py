@@ -729,6 +729,21 @@ def _radau_segment(t0: float, t1: float, y: list[float], args: tuple[Any, ...], 
     raise RuntimeError(f"Radau reference: too many clamp switchings on [{t0}, {t1}] s")
 
 
+def merge_segments(segments: Sequence[Segment]) -> list[Segment]:
+    """Consecutive sub-step segments with identical inputs joined into one (fewer solver restarts)."""
+    merged: list[Segment] = []
+    for seg in segments:
+        last = merged[-1] if merged else None
+        if last is not None and (last.i_ref_a, last.i_ref_b, last.load_torque, last.load_stiffness,
+                                 last.theta_start) == (seg.i_ref_a, seg.i_ref_b, seg.load_torque,
+                                                       seg.load_stiffness, seg.theta_start):
+            merged[-1] = Segment(last.t0, seg.t1, last.i_ref_a, last.i_ref_b, last.load_torque,
+                                 last.load_stiffness, last.theta_start)
+        else:
+            merged.append(seg)
+    return merged
+
+
 def reference_trajectory(motor: StepperParams, driver: DriverParams, segments: Sequence[Segment],
                          y0: Sequence[float], rtol: float = 1e-10,
                          atol: float | Sequence[float] = (1e-9, 1e-9, 1e-12, 1e-9),
@@ -741,16 +756,7 @@ def reference_trajectory(motor: StepperParams, driver: DriverParams, segments: S
     chopper's voltage clamp (terminal events), so Radau integrates smooth pieces. Returns the merged segment
     end times and the states ``[i_a, i_b, theta, omega]`` there (first entry: ``y0`` at the first segment's start).
     """
-    merged: list[Segment] = []
-    for seg in segments:
-        last = merged[-1] if merged else None
-        if last is not None and (last.i_ref_a, last.i_ref_b, last.load_torque, last.load_stiffness,
-                                 last.theta_start) == (seg.i_ref_a, seg.i_ref_b, seg.load_torque,
-                                                       seg.load_stiffness, seg.theta_start):
-            merged[-1] = Segment(last.t0, seg.t1, last.i_ref_a, last.i_ref_b, last.load_torque,
-                                 last.load_stiffness, last.theta_start)
-        else:
-            merged.append(seg)
+    merged = merge_segments(segments)
     y = [float(v) for v in y0]
     times = [merged[0].t0 if merged else 0.0]
     states = [list(y)]
