@@ -30,7 +30,8 @@ class ShellParams:
 
     mode: str = param("lockstep", "lockstep: step on /clock with the others; realtime: wall-clock timer", choices=MODES)
     update_rate: float = positive(1000.0, "realtime mode: step rate of this node", "Hz", 20000.0)
-    input_timeout: float = positive(3.0, "wall time to wait for a missing input before stepping without it", "s", 600.0)
+    input_timeout: float = positive(
+        10.0, "wall time to wait for a missing input before stepping without it (lockstep)", "s", 600.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -50,7 +51,8 @@ class ClockParams:
     real_time_factor: float = param(0.0, "simulated seconds per wall second (0 = as fast as possible)", "", 0.0, 1e3)
     participants: tuple[str, ...] = param((), "fully qualified names of the nodes to wait for each step")
     participant_timeout: float = positive(
-        6.0, "wall time after which a silent participant is dropped (keep above the nodes' input_timeout)", "s", 600.0)
+        20.0, "wall time after which a silent participant is dropped (keep above the nodes' input_timeout)", "s",
+        600.0)
     startup_timeout: float = positive(60.0, "wall time to wait for every participant at start-up", "s", 3600.0)
     start_time: float = param(0.0, "simulation time of the first step", "s", 0.0, 1e6)
     end_time: float = param(0.0, "stop advancing at this simulation time (0 = never)", "s", 0.0, 1e6)

@@ -256,7 +256,7 @@ class Participant:
         events: Sequence[EventPublisher[Any]] = (),
         mode: str = "lockstep",
         rate_hz: float = 1000.0,
-        input_timeout: float = 3.0,
+        input_timeout: float = 10.0,
         ready: Callable[[], bool] = lambda: True,
     ) -> None:
         self.node = node
