@@ -228,7 +228,9 @@ def test_phalanx_node_follows_the_finger_core(context: Context) -> None:
 
 
 def test_grasp_controller_node_follows_the_controller_core(context: Context) -> None:
-    node = GraspControllerNode(namespace=NS, context=context, parameter_overrides=lockstep())
+    # the harness publishes the neighbours' step-k outputs only with the next step, so a changed motor/enable or
+    # brake/command waits out input_timeout for the consumer's progress: keep it short here
+    node = GraspControllerNode(namespace=NS, context=context, parameter_overrides=lockstep(input_timeout=0.2))
     h = Harness(context, node, {"motor/command": JointState}, acknowledge=("motor/enable", "brake/command"))
     core = GraspController()
     core.step(initial_grasp_inputs(0.0))
