@@ -164,6 +164,14 @@ def test_brake_node_follows_the_brake_core(context: Context) -> None:
     for t, torque in expected:
         assert h.outputs["brake/state"][t].wrench.torque.z == torque, f"brake/state at {t} ns equals the core's"
     assert expected[39][1] == 0.0 and expected[-1][1] > 0.0, "released after the command, engaged again"
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    reports: list[dict[str, str]] = []
+    h.peer.create_subscription(DiagnosticArray, "/diagnostics",
+                               lambda m: reports.extend({kv.key: kv.value for kv in st.values} for st in m.status), 10)
+    assert wait_for(lambda: any("step_rate_hz" in r for r in reports), 10.0, h.spin), (
+        "REP 107 diagnostics carry the node's step count and rate")
+    assert any(r.get("steps") == "60" for r in reports), "60 lockstep steps were taken"
 
 
 def test_force_sensor_node_follows_the_sensor_core(context: Context) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -19,17 +20,30 @@ Report = tuple[int, str, dict[str, object]]
 
 
 class Diagnostics:
-    """Publishes the status ``report()`` returns: (level, message, key-values)."""
+    """Publishes the status ``report()`` returns: (level, message, key-values), plus the step rate when the node
+    steps through a :class:`~prosthesis_sim.nodes.lockstep.Participant` (``node.participant``)."""
 
     def __init__(self, node: Node, report: Callable[[], Report], period_s: float = 1.0) -> None:
         self._node = node
         self._report = report
+        self._last = (time.monotonic(), 0)
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._name = node.get_fully_qualified_name().lstrip("/")
         node.create_timer(period_s, guarded(node, self.publish), clock=steady_clock())
 
+    def _rates(self) -> dict[str, object]:
+        participant = getattr(self._node, "participant", None)
+        if participant is None:
+            return {}
+        now, steps = time.monotonic(), participant.steps
+        then, before = self._last
+        self._last = (now, steps)
+        return {"steps": steps, "step_rate_hz": round((steps - before) / max(now - then, 1e-9), 1),
+                "stale_steps": participant.stale_steps}
+
     def publish(self) -> None:
         level, message, values = self._report()
+        values = {**values, **self._rates()}
         status = DiagnosticStatus(
             level=bytes([level]),
             name=self._name,
