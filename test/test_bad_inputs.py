@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from conftest import wait_for
+from conftest import stop_process, wait_for
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hypothesis import HealthCheck, given, settings
@@ -459,10 +459,5 @@ def test_realtime_stepper_process_rejects_nan_and_limits_speed(ros_domain: int, 
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-        proc.terminate()
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
         log.close()

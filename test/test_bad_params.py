@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 import rclpy
-from conftest import wait_for
+from conftest import stop_process, wait_for
 from rcl_interfaces.srv import SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -156,9 +156,4 @@ def test_runtime_set_parameters_over_the_wire(ros_domain: int) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
-        proc.terminate()
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
