@@ -371,6 +371,7 @@ def test_player_emits_at_scaled_times_and_a_pause_shifts_the_rest(monkeypatch: p
     times = [t - 100.0 for t, _ in emitted]
     assert times[:2] == pytest.approx([0.0, 0.5])
     assert times[2:] == pytest.approx([1.0 + 7.0, 1.5 + 7.0]), "a 7 s pause delays the rest by 7 s"
+    assert (stats.bag_s, stats.wall_s) == pytest.approx((3.0, 1.5)), "3 s of bag in 1.5 s of playing, pause aside"
 
 
 def test_player_loops_and_skips_the_start_offset() -> None:

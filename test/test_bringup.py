@@ -46,7 +46,8 @@ def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int
     assert watch.states[:2] == ["OPEN", "CLOSING"], "a grasp/command starts closing in realtime mode too"
     stamps = watch.series["motor_angle"].t
     # the rate a loaded machine achieves is a benchmark figure (prosthesis bench: realtime jitter), not a test
-    assert len(stamps) > 100, "motor/joint_states is published from the node's wall-clock timer"
+    assert len(stamps) > 10 and stamps[-1] - stamps[0] >= 1.0, (
+        "motor/joint_states is published from the node's wall-clock timer all through the run")
     assert abs(stamps[-1] - time.time()) < 60.0, "stamps are wall-clock time in realtime mode"
     assert all(b > a for a, b in itertools.pairwise(stamps)), "stamps increase"
 

@@ -213,7 +213,9 @@ def test_controller_killed_watchdog_engages_brake(probe: Probe, tmp_path: Path) 
         state = states.update(c)
         t_b, b = c.watch.series["brake_torque"].t, c.watch.series["brake_torque"].values
         released = bool(b) and b[-1] == 0.0 and t_b[-1] > 0.1
-        if "kill" not in marks and state == "CLOSING" and released and now >= 0.25:
+        # the probe joins the graph by discovery, not the lockstep: kill only once it has heard the controller
+        probe_hears = bool(probe.motor_command)
+        if "kill" not in marks and state == "CLOSING" and released and probe_hears and now >= 0.25:
             graph.kill(CONTROLLER)
             marks["kill"] = now
 

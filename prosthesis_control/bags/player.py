@@ -108,18 +108,28 @@ class PlaybackClock:
             return None
         return self.due(stamp_ns) - self._now()
 
+    def playing_time(self) -> float:
+        """Wall seconds since :meth:`start`, not counting pauses."""
+        now = self._paused_at if self._paused_at is not None else self._now()
+        return now - self._wall0 - self._paused_total
+
     def bag_time_ns(self) -> int:
         """The bag time that corresponds to now (frozen while paused)."""
-        now = self._paused_at if self._paused_at is not None else self._now()
-        return self._bag0 + round((now - self._wall0 - self._paused_total) * self.rate * 1e9)
+        return self._bag0 + round(self.playing_time() * self.rate * 1e9)
 
 
 @dataclass
 class PlaybackStats:
+    """What a playback did. ``bag_s`` and ``wall_s`` cover the last pass from its first message to the last
+    one emitted (bag seconds, and wall seconds not counting pauses): ``wall_s`` is ``bag_s / rate`` plus at
+    most ``max_late_s``, never less."""
+
     published: int = 0
     skipped: int = 0
     loops: int = 0
     max_late_s: float = 0.0
+    bag_s: float = 0.0
+    wall_s: float = 0.0
 
 
 class Player(Generic[T]):
@@ -205,6 +215,8 @@ class Player(Generic[T]):
                     return self.stats
                 self._emit(stamp, item)
                 self.stats.published += 1
+                self.stats.bag_s = (latest - origin) / 1e9
+                self.stats.wall_s = self.clock.playing_time()
                 emitted += 1
             self.stats.loops += 1
             if not self.options.loop or emitted == 0:

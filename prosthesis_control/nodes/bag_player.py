@@ -212,7 +212,8 @@ def run(args: Sequence[str] | None = None, **player_kwargs: Any) -> int:
         stats = player.play()
         print(
             f"bag_player: published {stats.published} messages from {player.bag_path} "
-            f"({stats.loops} pass{'es' if stats.loops != 1 else ''}, latest {stats.max_late_s * 1e3:.1f} ms late)",
+            f"({stats.loops} pass{'es' if stats.loops != 1 else ''}, {stats.bag_s:.3f} s of bag in "
+            f"{stats.wall_s:.3f} s, latest {stats.max_late_s * 1e3:.1f} ms late)",
             flush=True,
         )
         return 0
