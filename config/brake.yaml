@@ -1,7 +1,7 @@
 # Spring-applied electromagnetic disc brake on the motor shaft (paper section 4, Table 2).
 # Field names and meanings: prosthesis_sim/models/brake.py (BrakeParams). SI units.
 # Defaults give a holding torque of 2.3625 N·m (ring-area model), Table 2 row 1's magnitude.
-brake:
+/**/brake:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     r_int: 0.005                        # [m] Table 2 row 1
     r_out: 0.02                         # [m] Table 2 row 1

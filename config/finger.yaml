@@ -6,7 +6,7 @@
   ros__parameters:
     gear_ratio: 50.0
     pulley_radius: 0.006
-phalanx_dynamics:
+/**/phalanx_dynamics:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     joint_names: ["mcp", "pip", "dip"]
     link_lengths: [0.045, 0.025, 0.020]

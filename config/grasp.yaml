@@ -1,6 +1,6 @@
 # Grasp controller defaults (prosthesis_control/grasp.py, GraspParams: the single source of truth;
 # test/test_grasp.py checks that every value here equals the dataclass default).
-grasp_controller:
+/**/grasp_controller:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     max_grip_force: 70.0  # largest grip force ever regulated to; above it the law backs off [N]
     contact_threshold: 1.2  # measured force that signals contact (Romano et al. 2011) [N]

@@ -1,7 +1,7 @@
 # NEMA 17 hybrid stepper 17HS4401 (1.8 deg, 200 full steps/rev) on an A4988/DRV8825-class chopper driver.
 # ROS 2 params file for the stepper_driver node; also read by prosthesis_sim.models.stepper.stepper_preset().
 # Sources: datasheet values as collected in shared/REFERENCE.md section 3; others marked "assumed"/"fitted".
-stepper_driver:
+/**/stepper_driver:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     rotor_inertia: 5.4e-6        # kg*m^2, datasheet
     phase_resistance: 1.5        # ohm, datasheet

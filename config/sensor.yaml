@@ -1,6 +1,6 @@
 # Fingertip force sensor (paper: sensors of 1-150 N suffice). Field names: prosthesis_sim/models/sensor.py
 # (ForceSensorParams). SI units.
-force_sensor:
+/**/force_sensor:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     range_min: 1.0        # [N] paper: 1 N floor
     range_max: 150.0      # [N] paper: 150 N full scale

@@ -112,12 +112,22 @@ def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
 
 
 def validate_launches(launches: Sequence[NodeLaunch]) -> None:
-    """Build every node's core parameter dataclasses now, so a bad value fails before any process starts."""
-    from prosthesis_sim.nodeparams import check_node_params
+    """Build every node's core parameter dataclasses now, so a bad value fails before any process starts, and
+    check that the nodes of a finger agree on the shared (``/**``) parameters they both declare."""
+    from prosthesis_sim.errors import ParameterError
+    from prosthesis_sim.nodeparams import check_node_params, declared_params
 
+    seen: dict[tuple[str, str], tuple[str, Any]] = {}
     for launch in launches:
-        if launch.name != "bag_recorder":
-            check_node_params(launch.name, launch.params, launch.shared)
+        if launch.name == "bag_recorder":
+            continue
+        check_node_params(launch.name, launch.params, launch.shared)
+        for key in sorted(launch.shared & launch.params.keys() & declared_params(launch.name)):
+            value = launch.params[key]
+            first = seen.setdefault((launch.namespace, key), (launch.name, value))
+            if first[1] != value:
+                raise ParameterError(key, first[1], f"on {first[0]}, but {value} on {launch.name} in "
+                                                    f"{launch.namespace}: the nodes that share it must agree")
 
 
 def write_params_file(launch: NodeLaunch, folder: Path) -> Path:

@@ -40,6 +40,7 @@ from prosthesis_sim.params import param, positive, require, validate
 
 _MAX_DT = 0.05
 """Longest time step [s] the integrators accept; a longer gap (a paused clock) is treated as this long."""
+_TIME_EPS = 1e-9  # [s] float slack when comparing step times (1 ms steps, stamps in s)
 
 
 class GraspState(str, Enum):
@@ -393,7 +394,7 @@ class GraspController:
         self._lost_now = inputs.lost_steps
         fresh = self._ingest(inputs)
         self._estimator.track(self._angle, dt)
-        stale = t - self._force_stamp > p.sensor_timeout
+        stale = t - self._force_stamp >= p.sensor_timeout - _TIME_EPS  # 50 ms old is stale: FAULT at 50 ms
 
         if self._pending is not None:
             self._apply_target(inputs, stale)

@@ -73,6 +73,11 @@ NODE_PARAMS: dict[str, tuple[type[Any], ...]] = {
 }
 
 
+def declared_params(node: str) -> frozenset[str]:
+    """The parameter names ``node`` declares (its dataclasses' fields; ROS's own aside)."""
+    return frozenset(f.name for cls in NODE_PARAMS.get(node, ()) for f in fields(cls))
+
+
 def split_params(node: str, values: Mapping[str, Any], shared: Iterable[str] = ()) -> dict[type[Any], Any]:
     """Build each dataclass of ``node`` from a flat parameter mapping.
 

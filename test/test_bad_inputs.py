@@ -356,6 +356,10 @@ def test_grasp_command_targets_clamped_rejected_and_counted(ros_domain: int) -> 
             node._step(*clock.tick())
             target = node.controller._target
             assert target == (before if expect is None else expect), (value, target)
+            if value == 30.0:
+                assert node._report()[0] == diag.OK, "a valid target is no warning"
+            if value == 1e9:
+                assert node._report()[0] == diag.WARN, "a clamped target alone is a WARN"
         level, _, values = node._report()
         assert int(values["rejected_targets"]) == 2
         assert int(values["clamped_targets"]) == 2

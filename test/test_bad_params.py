@@ -42,6 +42,9 @@ STARTUP_CASES: list[tuple[str, list[str], str, str, str]] = [
     ("grasp_controller", ["contact_threshold:=-1.0"], "contact_threshold", "-1.0", "(0, inf)"),
     ("grasp_controller", ["max_grip_force:=0.5"], "max_grip_force", "0.5", "contact_threshold"),
     ("sim_clock", ["step:=-0.001"], "step", "-0.001", "(0, 1]"),
+    ("bag_recorder", ["queue_depth:=abc"], "queue_depth", "abc", "INTEGER"),
+    ("bag_recorder", ["flush_interval:=0.0"], "flush_interval", "0.0", "(0, 3600]"),
+    ("bag_player", ["bag:=/nonexistent", "rate:=-1.0"], "rate", "-1.0", "(0, 1000]"),
 ]
 
 
@@ -99,7 +102,11 @@ RUNTIME_CASES: list[tuple[type[Node], dict[str, Any], tuple[str, Any], Any]] = [
      lambda n: n.controller.params.max_grip_force),
     (GraspControllerNode, {"max_grip_force": 0.5}, ("contact_threshold", 2.0),
      lambda n: n.controller.params.contact_threshold),
-    (SimClock, {"step": -0.001}, ("participant_timeout", 3.0), None),
+    (SimClock, {"step": -0.001}, ("participant_timeout", 3.0), lambda n: n.params.participant_timeout),
+    (SimClock, {"step": 0.0}, ("step", 0.002), lambda n: n.step_ns / 1e9),
+    (SimClock, {"start_time": 1.0}, ("end_time", 5.0), lambda n: n.end_ns / 1e9),
+    (StepperDriverNode, {"mode": "bogus"}, ("current_limit", 1.2), lambda n: n.drive.driver.current_limit),
+    (BrakeNode, {"update_rate": 5.0}, ("engage_time", 0.03), lambda n: n.brake.params.engage_time),
 ]
 
 
@@ -157,3 +164,80 @@ def test_runtime_set_parameters_over_the_wire(ros_domain: int) -> None:
         node.destroy_node()
         rclpy.shutdown(context=context)
         stop_process(proc)
+
+
+def test_bringup_refuses_nodes_that_disagree_on_a_shared_parameter() -> None:
+    """gear_ratio is in the params-file's /** section: overriding it on one node alone would make the driver and
+    the rod kinematics disagree, so the bring-up refuses it before starting anything."""
+    from prosthesis_control.graph import GraphSpec, node_launches, validate_launches
+    from prosthesis_sim.errors import ParameterError
+
+    validate_launches(node_launches(GraphSpec(overrides={n: {"gear_ratio": 30.0}
+                                                         for n in ("stepper_driver", "phalanx_dynamics")})))
+    with pytest.raises(ParameterError, match=r"^gear_ratio = 30.0: on stepper_driver, but 50.0 on phalanx_dynamics "
+                                             r"in /finger: the nodes that share it must agree"):
+        validate_launches(node_launches(GraphSpec(overrides={"stepper_driver": {"gear_ratio": 30.0}})))
+
+
+def test_the_presets_reach_nodes_in_a_namespace(ros_domain: int) -> None:
+    """`--params-file config/...yaml` on a node under /finger (as `ros2 run ... -r __ns:=/finger` or the launch
+    file start it) gets the preset's values, not the class defaults: the sections match any namespace."""
+    from prosthesis_sim.config import config_dir, default_files, merge, node_params
+
+    args = ["--ros-args", *[x for f in default_files() for x in ("--params-file", str(f))]]
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        for cls in (StepperDriverNode, BrakeNode, PhalanxDynamicsNode, ForceSensorNode, GraspControllerNode):
+            node: Any = cls(namespace="/finger", context=context, cli_args=args)  # type: ignore[call-arg]
+            name = node.get_name()
+            preset = node_params(merge(default_files()), name)
+            got = {k: node.get_parameter(k).value for k in preset if node.has_parameter(k)}
+            assert got == {k: v for k, v in preset.items() if k in got}, f"{name}: presets not applied"
+            assert len(got) >= 3, f"{name} declares the preset's parameters"
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+    nema = node_params(merge([config_dir() / "motor_nema17_17hs4401.yaml"]), "stepper_driver")
+    assert nema["detent_torque"] != 0.0, "the check above compares against values the class defaults do not have"
+
+
+ENTRY_POINTS = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "sim_clock", "grasp_controller",
+                "bag_recorder", "bag_player")
+
+
+class _InitCalledError(Exception):
+    pass
+
+
+@pytest.mark.parametrize("name", ENTRY_POINTS)
+def test_entry_points_default_to_localhost_discovery(monkeypatch: pytest.MonkeyPatch, name: str) -> None:
+    """With ROS_AUTOMATIC_DISCOVERY_RANGE unset, every executable has set it to LOCALHOST by the time it calls
+    rclpy.init (nothing leaves the machine unless the user asks); a value the user set is kept."""
+    from importlib.metadata import entry_points
+
+    target = next(ep for ep in entry_points(group="console_scripts") if ep.name == name).load()
+    seen: list[str | None] = []
+
+    def fake_init(*_: Any, **__: Any) -> None:
+        import os
+
+        seen.append(os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE"))
+        raise _InitCalledError
+
+    monkeypatch.setattr(rclpy, "init", fake_init)
+    for preset, expected in ((None, "LOCALHOST"), ("SUBNET", "SUBNET")):
+        if preset is None:
+            monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+        else:
+            monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", preset)
+        with pytest.raises(_InitCalledError):
+            target([name])
+        assert seen[-1] == expected, f"{name}: discovery range {seen[-1]} at rclpy.init"
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+    cli = next(ep for ep in entry_points(group="console_scripts") if ep.name == "prosthesis").load()
+    with pytest.raises(SystemExit):
+        cli(["--help"])
+    import os
+
+    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", "prosthesis sets it before any subcommand"

@@ -169,10 +169,13 @@ class DiagnosticsWatch:
 def test_recorder_subprocess_captures_every_message_at_1khz_into_mcap(
     ros: tuple[Context, int], tmp_path: Path
 ) -> None:
+    """Queues on both sides hold the whole 1.5 s burst, so this checks that the pipeline (raw subscriptions,
+    writer thread, flushes) drops nothing however slow the machine; the sustained rate is a benchmark figure
+    (``prosthesis bench``: recorder_msgs_per_s)."""
     ctx, domain = ros
     bag = tmp_path / "live_mcap"
-    proc = start_recorder(bag, domain, "--verify-cdr")
-    pub = ContractPublisher(ctx)
+    proc = start_recorder(bag, domain, "--verify-cdr", "--queue-depth", "2000")
+    pub = ContractPublisher(ctx, depth=2000)
     watch = DiagnosticsWatch(pub.node)
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(pub.node)

@@ -8,11 +8,11 @@ from decimal import Decimal
 from pathlib import Path
 
 import pytest
-import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
+from prosthesis_sim.config import node_params, read_params_file
 from prosthesis_sim.design import brake as design_brake
 from prosthesis_sim.errors import ParameterError
 from prosthesis_sim.models.brake import (
@@ -141,7 +141,7 @@ def test_default_holding_torque_is_table2_row1_magnitude() -> None:
 
 
 def test_config_file_holds_the_defaults() -> None:
-    section = yaml.safe_load(CONFIG.read_text())["brake"]["ros__parameters"]
+    section = node_params(read_params_file(CONFIG), "brake")
     assert from_mapping(BrakeParams, section) == BrakeParams(), "one source of truth for each number"
 
 

@@ -179,6 +179,10 @@ def test_force_sensor_killed_while_holding(probe: Probe, tmp_path: Path) -> None
     assert t_contact.max() >= scenario.duration - 0.01
     assert f"participant {SENSOR} stopped answering" in sim_clock_log(log_dir)
     assert f"participant {SENSOR} is back" in sim_clock_log(log_dir)
+    clock_diag = probe.status("/sim_clock")
+    lost_at = next((i for i, (lvl, msg, _) in enumerate(clock_diag) if lvl == 2 and SENSOR in msg), None)
+    assert lost_at is not None, f"the lost participant is an ERROR on /diagnostics: {clock_diag[-3:]}"
+    assert any(lvl == 0 for lvl, _, _ in clock_diag[lost_at:]), "and clears when it is back"
 
     # The restarted sensor publishes again and the second command recovers the grasp at the new target.
     assert t_meas.max() >= scenario.duration - 0.05, "restarted sensor never published"

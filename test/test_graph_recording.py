@@ -16,6 +16,9 @@ NS = "/finger"
 STEP = 1_000_000  # ns
 STAMPED = [f"{NS}/{t}" for t in (*PLANT_STEP_TOPICS, "motor/command")]
 UNSTAMPED = [f"{NS}/{t}" for t in CONTROLLER_STEP_TOPICS if t != "motor/command"]
+FRAMES = {"motor/joint_states": "motor_shaft", "motor/phases": "motor_shaft", "motor/driver": "motor_shaft",
+          "motor/command": "motor_shaft", "motor/load": "motor_shaft", "brake/state": "motor_shaft",
+          "joint_states": "palm", "contact/wrench": "fingertip", "fingertip/wrench": "fingertip_sensor"}
 
 
 def test_recorder_joins_the_lockstep_participants() -> None:
@@ -44,11 +47,14 @@ def check_complete(bag: Path, duration: float, storage: str) -> dict[str, int]:
             m.msg.header.stamp.sec * 10**9 + m.msg.header.stamp.nanosec  # type: ignore[attr-defined]
             for m in reader.messages([f"{NS}/joint_states"])
         ]
+        frames = {m.topic: m.msg.header.frame_id for m in reader.messages(STAMPED)}  # type: ignore[attr-defined]
     counts = {t: len(v) for t, v in times.items()}
     assert sorted(times["/clock"]) == expected, f"/clock: {counts['/clock']} messages for {steps} steps"
     for topic in STAMPED + UNSTAMPED:
         assert sorted(times[topic]) == expected, f"{topic}: {counts.get(topic)} messages for {steps} steps"
     assert header_stamps == expected  # bag time is the header stamp: deterministic bags
+    assert frames == {f"{NS}/{t}": FRAMES[t] for t in (*PLANT_STEP_TOPICS, "motor/command")}, (
+        "CONTRACT.md: frame_id is set on every stamped message")
     # the one grasp command is recorded at the step the commander sent it in
     assert times[f"{NS}/grasp/command"] == [50 * STEP]
     return counts

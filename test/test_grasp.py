@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 from grasp_surrogate import Surrogate, Trace, run, run_until
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -14,6 +13,7 @@ from hypothesis import strategies as st
 from prosthesis_control.force_law import StiffnessEstimator, squeeze_rate
 from prosthesis_control.grasp import GraspController, GraspInputs, GraspParams, GraspState
 from prosthesis_control.stall import StallMonitor
+from prosthesis_sim.config import node_params, read_params_file
 from prosthesis_sim.errors import ParameterError
 from prosthesis_sim.params import from_mapping, to_mapping
 
@@ -61,7 +61,7 @@ def test_defaults_match_the_contract_names_and_ranges() -> None:
 
 
 def test_yaml_defaults_equal_dataclass_defaults() -> None:
-    section = yaml.safe_load(CONFIG.read_text())["grasp_controller"]["ros__parameters"]
+    section = node_params(read_params_file(CONFIG), "grasp_controller")
     assert section == to_mapping(GraspParams()), "config/grasp.yaml must repeat the dataclass defaults exactly"
     assert from_mapping(GraspParams, section) == GraspParams()
 
@@ -208,7 +208,7 @@ def test_new_target_while_holding_resqueezes() -> None:
 
 
 @pytest.mark.parametrize("state", [S.CLOSING, S.SQUEEZING, S.HOLDING])
-def test_stale_sensor_faults_within_timeout_plus_one_step_with_brake_engaged(state: GraspState) -> None:
+def test_stale_sensor_faults_within_timeout_with_brake_engaged(state: GraspState) -> None:
     controller = GraspController()
     plant = Surrogate(stiffness=20.0)
     trace = run(controller, plant, 0.05)
@@ -220,9 +220,9 @@ def test_stale_sensor_faults_within_timeout_plus_one_step_with_brake_engaged(sta
     trace = run_until(controller, plant, S.FAULT, 0.5, trace)
     fault = trace.commands[-1]
     assert fault.state is S.FAULT, f"stale force data in {state.value} must fault"
-    assert trace.time[-1] - frozen <= controller.params.sensor_timeout + plant.dt + 1e-9, (
-        "the fault comes within sensor_timeout + one step of the last sample"
-    )
+    age = trace.time[-1] - frozen
+    assert controller.params.sensor_timeout - plant.dt < age <= controller.params.sensor_timeout + 1e-9, (
+        f"the fault comes when the last sample is sensor_timeout old, not {age * 1e3:.1f} ms")
     assert fault.brake_engaged and fault.motor_enabled, "in FAULT the brake holds the object, the motor holds angle"
     assert "force data" in fault.reason and "sensor_timeout" in fault.reason, fault.reason
     assert fault.diagnostics.stale_faults == 1

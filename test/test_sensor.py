@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from prosthesis_sim.config import node_params, read_params_file
 from prosthesis_sim.errors import ParameterError
 from prosthesis_sim.models.sensor import ForceSensor, ForceSensorParams, SensorReading, SensorTimeError
 from prosthesis_sim.params import from_mapping
@@ -35,7 +35,7 @@ def test_defaults_are_the_paper_range() -> None:
 
 
 def test_config_file_holds_the_defaults() -> None:
-    section = yaml.safe_load(CONFIG.read_text())["force_sensor"]["ros__parameters"]
+    section = node_params(read_params_file(CONFIG), "force_sensor")
     assert from_mapping(ForceSensorParams, section) == ForceSensorParams()
 
 

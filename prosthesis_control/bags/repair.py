@@ -142,7 +142,7 @@ def _salvage_mcap(path: Path, report: _Salvage) -> Iterator[_Topic | _Message]:
     schemas: dict[int, tuple[str, str, str]] = {}
     channels: dict[int, str] = {}
 
-    def handle(op: int, rec: bytes) -> Iterator[_Topic | _Message]:
+    def handle(op: int, rec: bytes) -> list[_Topic | _Message]:
         if op == OP_SCHEMA:
             bio = BytesIO(rec)
             (sid,) = struct.unpack("<H", bio.read(2))
@@ -155,33 +155,44 @@ def _salvage_mcap(path: Path, report: _Salvage) -> Iterator[_Topic | _Message]:
             _string(bio)  # message encoding: cdr
             meta = _bytes(bio)
             if cid in channels or sid not in schemas:
-                return
+                return []
             msgtype, encoding, text = schemas[sid]
             msgdef, rihs01 = _definition(msgtype, encoding, text)
+            qos = get_qos(meta)
             channels[cid] = topic
-            yield _Topic(topic, msgtype, get_qos(meta), msgdef, rihs01)
+            return [_Topic(topic, msgtype, qos, msgdef, rihs01)]
         elif op == OP_MESSAGE:
             cid, _seq, log_time = struct.unpack_from("<HIQ", rec, 0)
             if cid in channels:
-                yield _Message(channels[cid], log_time, bytes(rec[22:]))
+                return [_Message(channels[cid], log_time, bytes(rec[22:]))]
+        return []
 
-    for op, rec in _records(data, len(MCAP_MAGIC), report):
-        if op == OP_CHUNK:
-            bio = BytesIO(rec)
-            _start, _end, size, crc = struct.unpack("<QQQI", bio.read(28))
-            compression = _string(bio)
-            (csize,) = struct.unpack("<Q", bio.read(8))
-            try:
-                inner = decompress(bio.read(csize), compression, size, crc)
-            except Exception as err:
-                report.dropped_bytes, report.stop_reason = len(rec), f"damaged chunk: {err}"
-                return
-            for iop, irec in _records(inner, 0, None):
-                yield from handle(iop, irec)
-        elif op in (OP_FOOTER, OP_DATA_END):
+    pos = len(MCAP_MAGIC)
+    for op, rec in _records(data, pos, report):
+        start, pos = pos, pos + 9 + len(rec)
+        if op in (OP_FOOTER, OP_DATA_END):
             return
-        else:
-            yield from handle(op, rec)
+        items: list[_Topic | _Message] = []
+        try:
+            if op == OP_CHUNK:
+                bio = BytesIO(rec)
+                _start, _end, size, crc = struct.unpack("<QQQI", bio.read(28))
+                compression = _string(bio)
+                (csize,) = struct.unpack("<Q", bio.read(8))
+                try:
+                    inner = decompress(bio.read(csize), compression, size, crc)
+                except Exception as err:
+                    report.dropped_bytes, report.stop_reason = len(rec), f"damaged chunk: {err}"
+                    return
+                for iop, irec in _records(inner, 0, None):
+                    items += handle(iop, irec)
+            else:
+                items = handle(op, rec)
+        except Exception as err:  # any damage (bad lengths, UTF-8, QoS YAML, msg definition): stop here
+            reason = " ".join(str(err).split()) or type(err).__name__
+            report.dropped_bytes, report.stop_reason = len(data) - start, f"undecodable record 0x{op:02x}: {reason}"
+            return
+        yield from items
 
 
 # -- SQLite3 ---------------------------------------------------------------------------------------------

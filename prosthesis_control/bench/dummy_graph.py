@@ -53,15 +53,15 @@ class DummyNode(Node):
             inputs = [StampedInput(self, JointState, "motor/command"), StampedInput(self, WrenchStamped, "motor/load"),
                       StampedInput(self, WrenchStamped, "brake/state")]
             commands = [CommandInput(self, Bool, "motor/enable")]
-            self._out(JointState, "motor/joint_states", joint_state(["motor"]))
-            self._out(JointState, "motor/phases", joint_state(["phase_a", "phase_b"]))
-            self._out(JointState, "motor/driver", joint_state(["commanded", "load_angle", "lost_steps"]))
+            self._out(JointState, "motor/joint_states", joint_state(["motor"], "motor_shaft"))
+            self._out(JointState, "motor/phases", joint_state(["phase_a", "phase_b"], "motor_shaft"))
+            self._out(JointState, "motor/driver", joint_state(["commanded", "load_angle", "lost_steps"], "motor_shaft"))
         elif role == "brake":
             commands = [CommandInput(self, Bool, "brake/command")]
             self._out(WrenchStamped, "brake/state", wrench("brake"))
         elif role == "phalanx_dynamics":
             inputs = [StampedInput(self, JointState, "motor/joint_states")]
-            self._out(JointState, "joint_states", joint_state(JOINTS))
+            self._out(JointState, "joint_states", joint_state(JOINTS, "palm"))
             self._out(WrenchStamped, "motor/load", wrench("motor_shaft"))
             self._out(WrenchStamped, "contact/wrench", wrench("fingertip"))
         elif role == "force_sensor":
@@ -73,7 +73,7 @@ class DummyNode(Node):
             inputs = [StampedInput(self, WrenchStamped, "fingertip/wrench"), motor,
                       StampedInput(self, JointState, "motor/driver"), brake]
             commands = [CommandInput(self, Float64, "grasp/command")]
-            self._out(JointState, "motor/command", joint_state(["motor"]))
+            self._out(JointState, "motor/command", joint_state(["motor"], "motor_shaft"))
             self.plain = [(self.create_publisher(String, "grasp/state", STATE_QOS), String(data="CLOSING")),
                           (self.create_publisher(Float64, "grasp/target", STATE_QOS), Float64(data=0.0))]
             events = [EventPublisher(self, Bool, "motor/enable", consumer_progress=motor),

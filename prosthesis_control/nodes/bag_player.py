@@ -42,9 +42,13 @@ from rosbags.interfaces import ConnectionExtRosbag2, Qos, QosDurability, QosHist
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
+from prosthesis_control.bags.params import PlayerParams
 from prosthesis_control.bags.player import PlaybackOptions, PlaybackStats, Player
 from prosthesis_control.bags.reader import BagError, RawMessage, open_bag
 from prosthesis_control.nodes.bag_recorder import StopFlag, import_message_class, install_stop_handlers, spin_until
+from prosthesis_sim.errors import ParameterError
+from prosthesis_sim.nodes.ros_params import declare as declare_params
+from prosthesis_sim.nodes.runtime import default_to_loopback
 
 
 def parse_remaps(remaps: Sequence[str]) -> dict[str, str]:
@@ -109,15 +113,13 @@ class BagPlayer(Node):
             return self.declare_parameter(name, default, desc).value
 
         self.bag_path = str(declare("bag", "", "bag directory to replay"))
-        options = PlaybackOptions(
-            rate=float(declare("rate", 1.0, "bag seconds per wall second")),
-            start_offset=float(declare("start_offset", 0.0, "bag seconds to skip at the start")),
-            loop=bool(declare("loop", False, "start over at the end")),
-        )
+        numbers = declare_params(self, PlayerParams)
+        options = PlaybackOptions(rate=numbers.rate, start_offset=numbers.start_offset,
+                                  loop=bool(declare("loop", False, "start over at the end")))
         self.publish_clock = bool(declare("publish_clock", False, "publish /clock from the bag timestamps"))
         wanted = [str(t) for t in (declare("topics", [], "topics to replay (empty: all)", True) or [])]
         remaps = parse_remaps([str(r) for r in (declare("remap", [], "from:=to topic remaps", True) or [])])
-        self.wait_for_subscribers = float(declare("wait_for_subscribers", 0.0, "max s to wait for subscribers"))
+        self.wait_for_subscribers = numbers.wait_for_subscribers
         if not self.bag_path:
             msg = "parameter bag is empty: give the bag directory to replay"
             raise BagError(msg)
@@ -192,6 +194,7 @@ def _wait_for_subscribers(player: BagPlayer, flag: StopFlag) -> None:
 def run(args: Sequence[str] | None = None, **player_kwargs: Any) -> int:
     """Init rclpy, replay, shut down: 0 when played to the end or stopped, 2 for an unreadable bag."""
     flag = StopFlag()
+    default_to_loopback()
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
     player: BagPlayer | None = None
     spinner: threading.Thread | None = None
@@ -217,6 +220,9 @@ def run(args: Sequence[str] | None = None, **player_kwargs: Any) -> int:
             flush=True,
         )
         return 0
+    except ParameterError as err:
+        print(f"bag_player: {err}", file=sys.stderr)
+        return 2
     except (BagError, ValueError, ImportError, AttributeError) as err:
         print(f"bag_player: error: {err}", file=sys.stderr)
         return 2

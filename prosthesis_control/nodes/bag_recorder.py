@@ -90,16 +90,19 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
 
+from prosthesis_control.bags.params import RecorderParams
 from prosthesis_control.bags.reader import cdr_decodes
 from prosthesis_control.bags.topics import default_topics, msgtype_for, resolve_name
 from prosthesis_control.bags.writer import (
-    DEFAULT_FLUSH_INTERVAL,
     BagWriter,
     BagWriterError,
     check_storage,
     jazzy_typestore,
 )
+from prosthesis_sim.errors import ParameterError
 from prosthesis_sim.nodes.lockstep import DONE_TOPIC, SYNC_QOS, ns_to_stamp, stamp_to_ns
+from prosthesis_sim.nodes.ros_params import declare as declare_params
+from prosthesis_sim.nodes.runtime import default_to_loopback
 
 STAMP_TYPES = frozenset({"std_msgs/msg/Header", "builtin_interfaces/msg/Time"})
 
@@ -217,13 +220,14 @@ class BagRecorder(Node):
         self.lockstep = bool(declare("lockstep", False, "join the lockstep handshake; bag time = header.stamp"))
         step_list = [str(t) for t in (declare("step_topics", [], "topics published once per lockstep step", True)
                                       or [])]
-        self.input_timeout = float(declare("input_timeout", 1.0, "lockstep: wait for a gating topic [s]"))
-        self.queue_depth = int(declare("queue_depth", 1000, "KEEP_LAST depth of each subscription"))
-        flush_interval = float(declare("flush_interval", DEFAULT_FLUSH_INTERVAL, "max seconds lost on a crash"))
+        numbers = declare_params(self, RecorderParams)
+        self.input_timeout = numbers.input_timeout
+        self.queue_depth = numbers.queue_depth
+        flush_interval = numbers.flush_interval
         self.verify_cdr = bool(declare("verify_cdr", False, "decode every message with rosbags and count failures"))
         self.executor_kind = str(declare("executor", "events", "events or single (used by main)"))
-        discovery_period = float(declare("discovery_period", 0.5, "seconds between graph scans"))
-        diagnostics_period = float(declare("diagnostics_period", 1.0, "seconds between /diagnostics"))
+        discovery_period = numbers.discovery_period
+        diagnostics_period = numbers.diagnostics_period
 
         use_sim_time = str(bool(self.get_parameter("use_sim_time").value)).lower()
         self.counts = RecorderCounts()
@@ -629,6 +633,7 @@ def run(args: Sequence[str] | None = None, duration: float | None = None, **reco
     """Init rclpy, record until SIGINT/SIGTERM or ``duration``, close the bag; 0 on success, 2 when the bag
     cannot be written."""
     flag = StopFlag()
+    default_to_loopback()
     rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
     install_stop_handlers(flag)
     recorder: BagRecorder | None = None
@@ -637,6 +642,9 @@ def run(args: Sequence[str] | None = None, duration: float | None = None, **reco
         gc.freeze()  # start-up objects leave the collector's view: shorter pauses while recording
         spin_recorder(recorder, flag, duration)
         return 0
+    except ParameterError as err:
+        print(f"bag_recorder: {err}", file=sys.stderr)
+        return 2
     except (BagWriterError, ValueError) as err:
         print(f"bag_recorder: error: {err}", file=sys.stderr)
         return 2

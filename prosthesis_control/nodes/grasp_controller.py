@@ -17,6 +17,7 @@ from std_msgs.msg import Bool, Float64, String
 from prosthesis_control.grasp import GraspCommand, GraspController, GraspInputs, GraspParams
 from prosthesis_sim.nodes import diagnostics as diag
 from prosthesis_sim.nodes.common import (
+    MOTOR_FRAME,
     ShellNode,
     check_joint_state,
     check_motor_state,
@@ -49,7 +50,7 @@ class GraspControllerNode(ShellNode):
         self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
         self.target = CommandInput(self, Float64, "grasp/command", validate=check_target)
         self._targets_seen = 0
-        self.command_msg = joint_state(["motor"])
+        self.command_msg = joint_state(["motor"], MOTOR_FRAME)
         self.command_pub = self.create_publisher(JointState, "motor/command", STATE_QOS)
         self.state_pub = self.create_publisher(String, "grasp/state", STATE_QOS)
         self.target_pub = self.create_publisher(Float64, "grasp/target", STATE_QOS)
@@ -111,7 +112,8 @@ class GraspControllerNode(ShellNode):
             return diag.OK, "starting", {}
         d = cmd.diagnostics
         rejected = sum(i.rejected for i in (self.force, self.motor, self.driver, self.brake)) + self.target.rejected
-        level = diag.ERROR if cmd.state.value == "FAULT" else (diag.WARN if rejected else diag.OK)
+        corrected = rejected or d.rejected_targets or d.clamped_targets
+        level = diag.ERROR if cmd.state.value == "FAULT" else (diag.WARN if corrected else diag.OK)
         return level, f"{cmd.state.value}: {cmd.reason}", {
             "state": cmd.state.value,
             "targets_received": self.target.received,

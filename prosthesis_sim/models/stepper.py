@@ -55,9 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from prosthesis_sim.config import config_dir
+from prosthesis_sim.config import config_dir, node_params, read_params_file
 from prosthesis_sim.errors import ConfigError
 from prosthesis_sim.models.driver import (
     DriverParams,
@@ -824,7 +822,7 @@ def split_parameters(values: dict[str, Any]) -> tuple[StepperParams, DriverParam
 def stepper_preset(name: str) -> tuple[StepperParams, DriverParams]:
     """Load a motor preset from ``config/``: ``"pm48"``, ``"nema17_17hs4401"`` (or ``motor_<name>``, a path).
 
-    Reads the ``/**`` then the ``stepper_driver`` ``ros__parameters`` sections (yaml.safe_load).
+    Reads the ``/**`` then the ``stepper_driver`` sections (:func:`prosthesis_sim.config.node_params`).
     """
     return split_parameters(stepper_preset_values(name))
 
@@ -838,15 +836,7 @@ def stepper_preset_values(name: str) -> dict[str, Any]:
     if not path.is_file():
         available = sorted(p.stem.removeprefix("motor_") for p in config_dir().glob("motor_*.yaml"))
         raise ConfigError(f"stepper preset {name!r} not found ({path}); available: {', '.join(available)}")
-    with path.open(encoding="utf-8") as stream:
-        document = yaml.safe_load(stream)
-    if not isinstance(document, dict):
-        raise ConfigError(f"{path}: not a ROS 2 params file")
-    values: dict[str, Any] = {}
-    for section in ("/**", "stepper_driver"):
-        block = document.get(section)
-        if isinstance(block, dict):
-            values.update(block.get("ros__parameters") or {})
+    values = node_params(read_params_file(path), "stepper_driver")
     if not values:
         raise ConfigError(f"{path}: no stepper_driver: ros__parameters: section")
     return values

@@ -15,7 +15,7 @@ from std_msgs.msg import Bool
 
 from prosthesis_sim.models.brake import Brake, BrakeParams
 from prosthesis_sim.nodes import diagnostics as diag
-from prosthesis_sim.nodes.common import ShellNode, wrench
+from prosthesis_sim.nodes.common import MOTOR_FRAME, ShellNode, wrench
 from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, CommandInput, ns_to_stamp
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
@@ -27,7 +27,7 @@ class BrakeNode(ShellNode):
         self.params = declare(self, BrakeParams)
         self.brake = Brake(self.params, engaged=True)
         self.live.track(BrakeParams, self.params, self._on_params)
-        self.state_msg = wrench("motor_shaft")
+        self.state_msg = wrench(MOTOR_FRAME)
         self.state_pub = self.create_publisher(WrenchStamped, "brake/state", STATE_QOS)
         self.command = CommandInput(self, Bool, "brake/command")
         self._commands_seen = 0

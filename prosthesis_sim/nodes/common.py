@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 from prosthesis_sim.nodeparams import ShellParams
 from prosthesis_sim.nodes.lockstep import EventPublisher, Participant, StampedInput, ns_to_stamp
 from prosthesis_sim.nodes.ros_params import LiveParameters, declare
+from prosthesis_sim.params import specs
 
 
 class ShellNode(Node):
@@ -21,7 +22,8 @@ class ShellNode(Node):
 
     def __init__(self, name: str, **node_options: Any) -> None:
         super().__init__(name, **node_options)
-        self.shell = declare(self, ShellParams)
+        # the participant is built with these: fixed for the node's life
+        self.shell = declare(self, ShellParams, read_only=specs(ShellParams))
         if self.shell.mode == "lockstep" and not self.get_parameter("use_sim_time").value:
             self.set_parameters([Parameter("use_sim_time", value=True)])
         self.live = LiveParameters(self)
@@ -51,10 +53,17 @@ class ShellNode(Node):
         return self.participant.read(inp)
 
 
-def joint_state(names: Sequence[str]) -> JointState:
-    """A JointState with every array filled (REFERENCE.md: empty arrays break CDR round trips)."""
+MOTOR_FRAME = "motor_shaft"  # the motor topics and the shaft torques
+PALM_FRAME = "palm"  # the finger chain's base (docs/architecture.md)
+
+
+def joint_state(names: Sequence[str], frame_id: str) -> JointState:
+    """A JointState with every array filled (REFERENCE.md: empty arrays break CDR round trips) and its frame set
+    (CONTRACT.md: every stamped message names its frame)."""
     n = len(names)
-    return JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+    msg = JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+    msg.header.frame_id = frame_id
+    return msg
 
 
 def fill_joint_state(msg: JointState, t_ns: int, position: Sequence[float], velocity: Sequence[float],

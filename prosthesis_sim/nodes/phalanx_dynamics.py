@@ -20,7 +20,15 @@ from sensor_msgs.msg import JointState
 from prosthesis_sim.models.finger import FingerSide, object_for
 from prosthesis_sim.models.kinematics import FingerParams
 from prosthesis_sim.nodes import diagnostics as diag
-from prosthesis_sim.nodes.common import ShellNode, check_motor_state, fill_joint_state, joint_state, wrench
+from prosthesis_sim.nodes.common import (
+    MOTOR_FRAME,
+    PALM_FRAME,
+    ShellNode,
+    check_motor_state,
+    fill_joint_state,
+    joint_state,
+    wrench,
+)
 from prosthesis_sim.nodes.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
 from prosthesis_sim.nodes.ros_params import declare
 from prosthesis_sim.nodes.runtime import run_node
@@ -34,8 +42,8 @@ class PhalanxDynamicsNode(ShellNode):
         self.finger = FingerSide(self.params, object_for(self.params))
         self.live.track(FingerParams, self.params, self._on_params)
         self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
-        self.joint_msg = joint_state(self.params.joint_names)
-        self.load_msg = wrench("motor_shaft")
+        self.joint_msg = joint_state(self.params.joint_names, PALM_FRAME)
+        self.load_msg = wrench(MOTOR_FRAME)
         self.contact_msg = wrench("fingertip")
         self.joint_pub = self.create_publisher(JointState, "joint_states", STATE_QOS)
         self.load_pub = self.create_publisher(WrenchStamped, "motor/load", STATE_QOS)

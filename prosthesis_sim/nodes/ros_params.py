@@ -8,7 +8,7 @@ and on every runtime change, so the node and the core agree on what is allowed.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -22,10 +22,12 @@ from prosthesis_sim.params import Spec, from_mapping, specs
 T = TypeVar("T")
 
 
-def descriptor(name: str, spec: Spec, integer: bool = False) -> ParameterDescriptor:
-    """A ROS descriptor that tells tools (and `ros2 param describe`) the unit and the allowed range."""
+def descriptor(name: str, spec: Spec, integer: bool = False, read_only: bool = False) -> ParameterDescriptor:
+    """A ROS descriptor that tells tools (and `ros2 param describe`) the unit, the allowed range and whether the
+    value can change at run time."""
     unit = f" [{spec.unit}]" if spec.unit else ""
-    d = ParameterDescriptor(name=name, description=spec.description + unit, additional_constraints=spec.allowed())
+    d = ParameterDescriptor(name=name, description=spec.description + unit, additional_constraints=spec.allowed(),
+                            read_only=read_only)
     if spec.low is not None and spec.high is not None and spec.choices is None:
         if integer:
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
@@ -54,19 +56,21 @@ def _override(node: Node, name: str, default: Any) -> Any:
     return default if given is None else given.value
 
 
-def declare(node: Node, cls: type[T], defaults: T | None = None) -> T:
+def declare(node: Node, cls: type[T], defaults: T | None = None, read_only: Iterable[str] = ()) -> T:
     """Declare every field of ``cls`` as a ROS parameter and return the validated dataclass.
 
     Values come from ``--params-file``/``-p`` overrides, else from ``defaults`` (or the field defaults).
-    Raises :class:`ParameterError` naming the parameter when a value is impossible.
+    Raises :class:`ParameterError` naming the parameter when a value is impossible. The ``read_only`` ones are
+    fixed for the node's life (rclpy refuses a runtime change, naming them).
     """
+    fixed = set(read_only)
     base = defaults if defaults is not None else cls()
     values: dict[str, Any] = {}
     for name, spec in specs(cls).items():
         default = _default_value(cls, name, getattr(base, name))
         try:
             integer = isinstance(default, int) and not isinstance(default, bool)
-            param = node.declare_parameter(name, default, descriptor(name, spec, integer))
+            param = node.declare_parameter(name, default, descriptor(name, spec, integer, name in fixed))
         except InvalidParameterValueException:
             override = _override(node, name, default)
             spec.check(name, override)

@@ -28,18 +28,19 @@ from prosthesis_sim.nodes.lockstep import (
     stamp_to_ns,
     steady_clock,
 )
-from prosthesis_sim.nodes.ros_params import declare
+from prosthesis_sim.nodes.ros_params import LiveParameters, declare
 from prosthesis_sim.nodes.runtime import run_node
 
 
 class SimClock(Node):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("sim_clock", **node_options)
-        self.params = declare(self, ClockParams)
+        self.params = declare(self, ClockParams, read_only=("participants", "start_time"))
         p = self.params
-        self.step_ns = round(p.step * NS_PER_S)
         self.t_ns = round(p.start_time * NS_PER_S)
-        self.end_ns = round(p.end_time * NS_PER_S) if p.end_time else None
+        self._apply(p)
+        self.live = LiveParameters(self)
+        self.live.track(ClockParams, p, self._apply)
         self.expected = set(p.participants)
         self.waiting = set(self.expected)
         self.lost: set[str] = set()
@@ -54,8 +55,14 @@ class SimClock(Node):
         self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
         self.create_subscription(TimeReference, DONE_TOPIC, guarded(self, self._on_done), SYNC_QOS)
         self.create_timer(0.02, guarded(self, self._on_wall_timer), clock=steady_clock())
-        diag.Diagnostics(self, self._report)
+        self.diagnostics = diag.Diagnostics(self, self._report)
         self._publish()
+
+    def _apply(self, p: ClockParams) -> None:
+        """Step, pacing, timeouts and end time can change while the clock runs; they act from the next tick."""
+        self.params = p
+        self.step_ns = round(p.step * NS_PER_S)
+        self.end_ns = round(p.end_time * NS_PER_S) if p.end_time else None
 
     def _publish(self) -> None:
         self._pub.publish(ClockMsg(clock=ns_to_stamp(self.t_ns)))
@@ -66,6 +73,7 @@ class SimClock(Node):
         if source in self.lost and t >= self.t_ns - self.step_ns:
             self.lost.discard(source)
             self.get_logger().warn(f"participant {source} is back")
+            self.diagnostics.publish()  # a monitor learns at once, not at the next periodic report
         if t == self.t_ns and source in self.waiting:
             self.waiting.discard(source)
             if not self.waiting:
@@ -119,6 +127,7 @@ class SimClock(Node):
             self.get_logger().error(f"participant {name} {why}; continuing without it")
             self.lost.add(name)
         self.waiting.clear()
+        self.diagnostics.publish()
 
     def _report(self) -> diag.Report:
         level = diag.ERROR if self.lost else diag.OK

@@ -25,6 +25,7 @@ from prosthesis_sim.nodeparams import StepperWiring
 from prosthesis_sim.nodes import diagnostics as diag
 from prosthesis_sim.nodes.common import (
     MOTOR_ANGLE_BOUND,
+    MOTOR_FRAME,
     ShellNode,
     check_joint_state,
     check_wrench,
@@ -66,7 +67,9 @@ class StepperDriverNode(ShellNode):
         self.load = StampedInput(self, WrenchStamped, "motor/load", validate=check_wrench)
         self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
         self.enable = CommandInput(self, Bool, "motor/enable")
-        self.joint_msg, self.phase_msg, self.driver_msg = joint_state(MOTOR), joint_state(PHASES), joint_state(DRIVER)
+        self.joint_msg = joint_state(MOTOR, MOTOR_FRAME)
+        self.phase_msg = joint_state(PHASES, MOTOR_FRAME)
+        self.driver_msg = joint_state(DRIVER, MOTOR_FRAME)
         self.joint_pub = self.create_publisher(JointState, "motor/joint_states", STATE_QOS)
         self.phase_pub = self.create_publisher(JointState, "motor/phases", STATE_QOS)
         self.driver_pub = self.create_publisher(JointState, "motor/driver", STATE_QOS)
