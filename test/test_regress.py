@@ -117,6 +117,38 @@ def test_changed_gain_fails_naming_what_moved(ros_domain: int, tmp_path: Path,
     assert brake["status"] == "PASS"  # what did not move is not blamed
 
 
+def test_regress_replays_in_the_configuration_the_golden_was_recorded_with(
+        ros_domain: int, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    """A golden whose metadata says it ran with squeeze_gain 8 is replayed with 8: against data recorded at the
+    default 30 that must fail where the squeeze starts, and the report shows the recorded override."""
+    import yaml
+
+    from prosthesis_control.bags.golden import OVERRIDES_KEY
+
+    golden = tmp_path / "relabelled"
+    shutil.copytree(DATA / "grasp_hold_release", golden)
+    meta_file = golden / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    meta["rosbag2_bagfile_information"]["custom_data"][OVERRIDES_KEY] = json.dumps(
+        {"grasp_controller": {"squeeze_gain": 8.0}})
+    meta_file.write_text(yaml.safe_dump(meta, sort_keys=False))
+    report_file = tmp_path / "report.json"
+    rc = prosthesis(["regress", str(golden), "--until", "0.75", "--composed", "--report", str(report_file)])
+    out = capfd.readouterr().out
+    assert rc == 1, out
+    report = json.loads(report_file.read_text())
+    assert report["overrides"] == {"grasp_controller": {"squeeze_gain": 8.0}}
+    assert "/finger/fingertip/wrench wrench.force.z" in report["failed"]
+
+
+def test_command_line_overrides_win_over_the_recorded_ones() -> None:
+    recorded = {"grasp_controller": {"squeeze_gain": 8.0, "max_grip_force": 50.0}, "brake": {"engage_time": 0.03}}
+    given = {"grasp_controller": {"squeeze_gain": 30.0}}
+    assert regress.merge_overrides(recorded, given) == {
+        "grasp_controller": {"squeeze_gain": 30.0, "max_grip_force": 50.0}, "brake": {"engage_time": 0.03}}
+    assert recorded["grasp_controller"]["squeeze_gain"] == 8.0, "the inputs are not modified"
+
+
 def corrupt_copy(tmp_path: Path) -> Path:
     bag = tmp_path / "corrupt"
     shutil.copytree(DATA / "max_grip", bag)

@@ -12,8 +12,10 @@ scenario into ``OUTDIR/<name>`` (rosbag2, MCAP with zstd chunk compression, read
    ``grasp/command`` (the input ``regress`` replays). ``regress`` aligns by stamp, so it compares the fresh
    full-rate run at the golden's steps.
 
-The scenario, the decimation and the graph's overrides are stored in metadata.yaml ``custom_data``
-(``prosthesis_stack.golden.*``), for people; ``regress`` reads the inputs from the messages themselves.
+The scenario, the decimation and the graph's parameter overrides are stored in metadata.yaml ``custom_data``
+(``prosthesis_stack.golden.*``). ``regress`` reads the inputs from the messages themselves and runs the fresh
+graph with the recorded overrides (``OVERRIDES_KEY``), so a golden of a non-default configuration replays in
+that configuration.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ GOLDEN_SCENARIOS: dict[str, Scenario] = {
     "max_grip": Scenario(duration=1.4, commands=((0.05, 70.0),), name="max_grip"),
 }
 
+OVERRIDES_KEY = "prosthesis_stack.golden.overrides"  # custom_data: JSON {node: {param: value}}
 DEFAULT_DECIMATION = 5
 #: unstamped per-step topics: a golden bag keeps their changes only
 EVENT_TOPICS = ("grasp/state", "brake/command", "motor/enable")
@@ -143,6 +146,7 @@ def _step_ns(reader: BagReader) -> int:
 
 def make_golden(outdir: Path | str, name: str, scenario: Scenario, *, decimate: int = DEFAULT_DECIMATION,
                 namespace: str = "/finger", log_dir: str | None = None, composed: bool = False,
+                overrides: dict[str, dict[str, Any]] | None = None,
                 progress: Callable[[str], None] = print) -> Path:
     """Record ``scenario`` through the lockstep graph and write the compact golden bag ``outdir/name``."""
     from prosthesis_control.graph import GraphSpec
@@ -153,13 +157,15 @@ def make_golden(outdir: Path | str, name: str, scenario: Scenario, *, decimate: 
         raise FileExistsError(msg)
     with tempfile.TemporaryDirectory(prefix="prosthesis_golden_") as tmp:
         raw = Path(tmp) / "raw"
-        spec = GraphSpec(record=str(raw), namespace=namespace, log_dir=log_dir, composed=composed)
+        spec = GraphSpec(record=str(raw), namespace=namespace, log_dir=log_dir, composed=composed,
+                         overrides=dict(overrides or {}))
         run = record_scenario(spec, scenario)
         custom = {
             "prosthesis_stack.golden.scenario": json.dumps(
                 {"name": name, "duration": scenario.duration, "commands": [list(c) for c in scenario.commands]}),
             "prosthesis_stack.golden.decimation": str(decimate),
             "prosthesis_stack.golden.namespace": namespace,
+            OVERRIDES_KEY: json.dumps(overrides or {}, sort_keys=True),
         }
         counts = compact(raw, dst, namespace=namespace, decimate=decimate, custom=custom)
     size = sum(f.stat().st_size for f in dst.iterdir())
@@ -178,16 +184,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help=f"keep every N-th step of the state topics (default {DEFAULT_DECIMATION})")
     parser.add_argument("--log-dir", help="keep the node logs here")
     parser.add_argument("--composed", action="store_true", help="run the graph in one process (same results)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="NODE.PARAM=VALUE",
+                        help="parameter override for the graph, stored in the bag for regress (repeatable)")
     args = parser.parse_args(argv)
+    from prosthesis_control.bags.regress import RegressError, parse_overrides
     from prosthesis_sim.nodes.runtime import default_to_loopback
 
     default_to_loopback()
     Path(args.outdir).mkdir(parents=True, exist_ok=True)
     try:
+        overrides = parse_overrides(args.overrides)
         for name in args.scenario or sorted(GOLDEN_SCENARIOS):
             make_golden(args.outdir, name, GOLDEN_SCENARIOS[name], decimate=args.decimate, log_dir=args.log_dir,
-                        composed=args.composed)
-    except (BagError, FileExistsError, ValueError) as err:
+                        composed=args.composed, overrides=overrides)
+    except (BagError, FileExistsError, ValueError, RegressError) as err:
         print(f"golden: error: {err}", file=sys.stderr)
         return 2
     return 0

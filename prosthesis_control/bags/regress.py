@@ -10,7 +10,8 @@ Usage::
    scenario command ``(t - t_0, force)``; the duration is the last ``/clock`` (or, without ``/clock``, the last
    stamp) minus t_0. ``--until T`` runs and compares only the first T seconds.
 2. Runs that scenario through a fresh lockstep graph (``run_scenario(GraphSpec(record=tmp), scenario)``, one
-   finger in the golden's namespace, shipped parameters + ``--params-file`` + ``--set`` overrides) and records it.
+   finger in the golden's namespace, shipped parameters + ``--params-file`` + the overrides the golden was
+   recorded with (metadata ``custom_data``) + ``--set`` overrides, the last winning) and records it.
 3. Compares each output topic and field of the tolerance table: numeric fields sample by sample, aligned by
    ``header.stamp``; event topics (``grasp/state``, ``brake/command``, ``motor/enable``) as the sequence of
    their values with the times of the changes. A golden sample with no fresh sample at its stamp fails.
@@ -525,6 +526,31 @@ class Outcome:
         }
 
 
+def recorded_overrides(golden: BagData) -> dict[str, dict[str, Any]]:
+    """The parameter overrides the golden's graph ran with (empty for a default-configuration golden)."""
+    from prosthesis_control.bags.golden import OVERRIDES_KEY
+
+    text = golden.custom.get(OVERRIDES_KEY, "{}")
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as err:
+        msg = f"{golden.path}: custom_data {OVERRIDES_KEY} is not JSON: {err}"
+        raise RegressError(msg) from err
+    if not isinstance(value, dict) or not all(isinstance(v, dict) for v in value.values()):
+        msg = f"{golden.path}: custom_data {OVERRIDES_KEY} must map node names to {{parameter: value}}"
+        raise RegressError(msg)
+    return {str(node): dict(params) for node, params in value.items()}
+
+
+def merge_overrides(*layers: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Per-node parameter overrides, later layers winning parameter by parameter."""
+    merged: dict[str, dict[str, Any]] = {}
+    for layer in layers:
+        for node, params in layer.items():
+            merged.setdefault(node, {}).update(params)
+    return merged
+
+
 def regress(
     golden_path: Path | str,
     *,
@@ -550,7 +576,7 @@ def regress(
     golden = read_bag(golden_path, topics)
     scenario = extract_scenario(golden, ns, until)
     end_ns = golden.start_ns() + round(scenario.duration * NS_PER_S)
-    overrides = overrides or {}
+    overrides = merge_overrides(recorded_overrides(golden), overrides or {})
     with tempfile.TemporaryDirectory(prefix="prosthesis_regress_") as tmp:
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
