@@ -315,6 +315,17 @@ def test_replay_remap_publishes_on_the_new_name(
     assert original == [], "nothing is published on the recorded name"
 
 
+@pytest.mark.parametrize("flag", [["--topics", "/finger/grasp/comand"], ["--remap", "/fingr/grasp/command:=/x"]])
+def test_replay_refuses_a_topic_the_bag_does_not_hold(ros_domain: int, tmp_path: Path, flag: list[str]) -> None:
+    """A misspelt topic is a one-line error with exit code 2 (it would otherwise replay nothing, silently)."""
+    bag = tmp_path / "one_topic"
+    make_bag(bag, {"/finger/grasp/command": "std_msgs/msg/Float64"}, 5)
+    out = subprocess.run([PROSTHESIS, "replay", str(bag), *flag], capture_output=True, text=True, timeout=60)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert "not in the bag" in lines[0] and "/finger/grasp/command" in lines[0], lines[0]
+
+
 def test_replay_loop_plays_the_bag_again_until_sigint(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:

@@ -66,6 +66,14 @@ def parse_remaps(remaps: Sequence[str]) -> dict[str, str]:
     return out
 
 
+def check_topics_in_bag(named: set[str], in_bag: set[str]) -> None:
+    """A topic named in ``topics`` or ``remap`` that the bag does not hold is a typo: refuse it (BagError)."""
+    missing = sorted(named - in_bag)
+    if missing:
+        msg = f"not in the bag: {', '.join(missing)} (it holds {', '.join(sorted(in_bag)) or 'no topics'})"
+        raise BagError(msg)
+
+
 def publisher_qos(profiles: Sequence[Qos]) -> QoSProfile:
     """The QoS to replay with, from the recorded offered profiles (contract default when none)."""
     reliable = all(p.reliability != QosReliability.BEST_EFFORT for p in profiles)
@@ -127,6 +135,7 @@ class BagPlayer(Node):
         with open_bag(self.bag_path) as reader:
             conns = reader.connections
         wanted_set = {"/" + t.lstrip("/") for t in wanted}
+        check_topics_in_bag(wanted_set | set(remaps), {c.topic for c in conns})
         self._bag_publishers: dict[str, Publisher] = {}
         self.output_topics: dict[str, str] = {}
         for conn in conns:
