@@ -190,6 +190,37 @@ def test_force_sensor_node_follows_the_sensor_core(context: Context) -> None:
         assert h.outputs["fingertip/wrench"][t].header.frame_id == "fingertip_sensor"
 
 
+def test_force_sensor_node_reports_saturation_on_diagnostics(context: Context) -> None:
+    """A contact force above the sensor's range: the output clips at range_max and /diagnostics says so (WARN)."""
+    from prosthesis_sim.nodes import diagnostics as diag
+
+    node = ForceSensorNode(namespace=NS, context=context, parameter_overrides=lockstep())
+    h = Harness(context, node, {"fingertip/wrench": WrenchStamped})
+    h.start({"contact/wrench": wrench_z(0.0)})
+    for _ in range(30):
+        t = h.step({"contact/wrench": wrench_z(5.0)})
+    level, message, values = node._report()
+    assert (level, message, values["saturated"]) == (diag.OK, "ok", False)
+    for _ in range(60):
+        t = h.step({"contact/wrench": wrench_z(1000.0)})
+    assert h.outputs["fingertip/wrench"][t].wrench.force.z <= node.sensor.params.range_max + 1e-9
+    level, message, values = node._report()
+    assert (level, message, values["saturated"]) == (diag.WARN, "saturated", True)
+    assert values["saturated_samples"] > 0
+
+
+def test_parameters_carry_their_unit_and_range_in_the_descriptor(context: Context) -> None:
+    """What `ros2 param describe` shows: the description with the SI unit, and the allowed range."""
+    node = StepperDriverNode(namespace=NS, context=context, parameter_overrides=lockstep())
+    d = node.describe_parameter("rotor_inertia")
+    assert "[kg*m^2]" in d.description and d.additional_constraints == "allowed range (0, 1] kg*m^2"
+    assert (d.floating_point_range[0].from_value, d.floating_point_range[0].to_value) == (0.0, 1.0)
+    microsteps = node.describe_parameter("microsteps")
+    assert (microsteps.integer_range[0].from_value, microsteps.integer_range[0].to_value) == (1, 32)
+    assert node.describe_parameter("mode").read_only and not d.read_only
+    node.destroy_node()
+
+
 def test_stepper_driver_node_follows_the_stepper_core(context: Context) -> None:
     node = StepperDriverNode(namespace=NS, context=context, parameter_overrides=lockstep(wait_for_command=True))
     h = Harness(context, node, {"motor/joint_states": JointState, "motor/phases": JointState})
