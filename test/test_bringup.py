@@ -101,11 +101,12 @@ def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path
     try:
         node = Node("clock_probe", context=ctx)
         times: list[int] = []
-        node.create_subscription(Clock, "/clock", lambda m: times.append(m.clock.nanosec), 10)
+        node.create_subscription(Clock, "/clock", lambda m: times.append(m.clock.sec * 10**9 + m.clock.nanosec), 10)
         executor = make_executor(ctx)
         executor.add_node(node)
-        assert wait_for(lambda: len(times) > 100, 60.0, lambda: executor.spin_once(timeout_sec=0.05)), (
-            "the bring-up steps the simulation")
+        # /clock repeats t_0 while the nodes start: wait for simulation time itself to advance
+        assert wait_for(lambda: bool(times) and times[-1] >= 100_000_000, 60.0,
+                        lambda: executor.spin_once(timeout_sec=0.05)), "the bring-up steps the simulation"
     finally:
         try_shutdown(context=ctx)
     children = _children(proc.pid)
@@ -191,3 +192,22 @@ def test_launch_file_compiles_and_names_existing_executables() -> None:
     assert named == set(NODE_CLASSES) - {"bag_recorder"}, "the launch file starts every node of the graph"
     for name in named:
         assert (BIN / name).exists(), f"{name} is a console script of the package"
+
+
+def test_demo_grasps_records_summarises_and_plots(ros_domain: int, tmp_path: Path,
+                                                  capfd: pytest.CaptureFixture[str]) -> None:
+    """`make demo`'s job, shortened (composed graph, 0.2 s hold): exit 0 only if the grasp ended OPEN; the run
+    folder holds the closed bag, the node logs and the PNG; the summary compares with the in-process reference."""
+    from prosthesis_control.bags.reader import open_bag
+    from prosthesis_control.cli.main import main as prosthesis
+
+    rc = prosthesis(["demo", "--composed", "--hold", "0.2", "--out", str(tmp_path)])
+    out = capfd.readouterr().out
+    assert rc == 0, out
+    (folder,) = tmp_path.iterdir()
+    assert (folder / "bag" / "metadata.yaml").exists() and (folder / "logs").is_dir()
+    assert (folder / "grasp.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with open_bag(folder / "bag") as reader:
+        topics = {t.name: t.count for t in reader.summary().topics}
+    assert topics["/finger/contact/wrench"] > 2000, "every lockstep step of the 2.15 s run is in the bag"
+    assert "brake hold:" in out and "in-process reference: max force" in out, out
