@@ -7,8 +7,13 @@ Open), adapted to a position-commanded stepper with a spring-applied (power-off)
 
 - OPEN: motor energised at ``open_angle``, brake released (a power-off brake is released while energised).
 - CLOSING: the target angle ramps at ``close_speed`` towards ``max_motor_angle`` until contact, i.e.
-  ``contact_confirm_samples`` consecutive new force samples ≥ ``contact_threshold`` with the motor past
-  ``free_travel``. The first sample over the threshold already halts the ramp.
+  ``contact_confirm_samples`` consecutive new force samples ≥ ``contact_threshold`` together with the
+  motor-side evidence a stepper gives, its position: the rotor past ``free_travel``, and no stall (less than
+  ``stall_min_progress`` of travel in ``stall_window`` while driven forward without contact force is a FAULT:
+  an obstruction or a dead sensor, never taken for contact). The first sample over the threshold already
+  halts the ramp. A load-torque signature is not used: at the threshold the rods add about 4.6 mN·m on the
+  shaft (0.6 → 5.2 mN·m in the default grasp), a fifth of the 22 mN·m detent torque that ripples the
+  stepper's load angle, so the driver cannot tell it apart.
 - SQUEEZING: the force law of :mod:`prosthesis_control.force_law` moves the target angle until
   ``|F_target − F| ≤ force_tolerance`` for ``settle_time``; then the brake is engaged, and once it has had
   ``brake_engage_wait`` and reports at least ``brake_engaged_fraction`` of ``brake_nominal_torque`` the
