@@ -420,10 +420,13 @@ def test_bag_repair_makes_a_sigkilled_recording_readable(
     assert not bag.with_name("killed.crashed").exists(), "the crashed original is removed"
 
 
-@pytest.mark.parametrize("kind", ["missing", "file", "empty_dir", "junk_mcap", "junk_db3"])
+@pytest.mark.parametrize("kind", ["missing", "file", "empty_dir", "junk_mcap", "junk_db3", "magic_then_junk_mcap"])
 def test_bag_repair_of_a_non_bag_is_one_line_and_exit_code_2(tmp_path: Path, kind: str) -> None:
+    """Nothing recoverable (even behind a valid MCAP magic): exit 2, and the files are left as they were."""
     path = tmp_path / "not_a_bag"
     junk = b"this is not a bag\n" * 10
+    if kind == "magic_then_junk_mcap":
+        junk, kind = b"\x89MCAP0\r\n" + junk, "junk_mcap"
     if kind == "file":
         path.write_bytes(junk)
     elif kind != "missing":

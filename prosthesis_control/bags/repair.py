@@ -297,6 +297,10 @@ def repair_bag(path: Path | str, *, keep_original: bool = False, force: bool = F
                         out.write(item.topic, item.timestamp_ns, item.data)
             out.set_custom_data("prosthesis_stack.repaired", "true")
             report.counts = out.counts
+        if not any(report.counts.values()):  # keep the original: it may be worth a closer look
+            why = f" ({salvage.stop_reason})" if salvage.stop_reason else ""
+            msg = f"{path}: no message could be recovered{why}; the bag is left as it was"
+            raise BagError(msg)
     except BaseException:
         shutil.rmtree(path, ignore_errors=True)
         aside.rename(path)
