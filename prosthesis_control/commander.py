@@ -71,6 +71,10 @@ class Watcher:
         if not self.states or self.states[-1] != msg.data:
             self.states.append(msg.data)
 
+    def matched(self) -> bool:
+        """Every watched topic has a publisher matched: from now on no step's sample is missed for discovery."""
+        return all(sub.get_publisher_count() > 0 for sub in self._subs)
+
     @property
     def state(self) -> str | None:
         return self.states[-1] if self.states else None
@@ -97,10 +101,16 @@ class Commander(Node):
         self.watch = Watcher(self, ns) if watch else None
         self.now_ns = 0
         self.start_ns: int | None = None
-        # in lockstep the run starts only once grasp/command reaches all its listeners (a recorder too)
+        # in lockstep the run starts only once grasp/command reaches all its listeners (a recorder too) and the
+        # watcher hears every topic it watches
+        self.listeners = listeners
         self.participant = Participant(self, step=self._step, publish_initial=self._on_start,
                                        inputs=[self.controller_progress], events=[self.command], mode=mode,
-                                       ready=lambda: self.command.publisher.get_subscription_count() >= listeners)
+                                       ready=self._ready)
+
+    def _ready(self) -> bool:
+        heard = self.watch is None or self.watch.matched()
+        return heard and self.command.publisher.get_subscription_count() >= self.listeners
 
     def _on_start(self, t0_ns: int) -> None:
         """Command times count from t_0 of /clock (lockstep); in realtime from the first tick at which the

@@ -72,6 +72,7 @@ def run_scenario(
     context = Context()
     rclpy.init(context=context)
     executor = make_executor(context)
+    commanders: dict[str, Commander] = {}
     try:
         commanders = {
             ns: Commander(scenario.commands, namespace=ns, mode=spec.mode, name=name.strip("/"), watch=watch,
@@ -107,4 +108,8 @@ def run_scenario(
         return GraphRun(commanders, wall, scenario.duration, codes)
     finally:
         executor.shutdown()
+        # a shut-down context keeps its nodes' DDS endpoints (still matched, never read) until they are destroyed:
+        # the returned commanders keep only what they recorded
+        for node in commanders.values():
+            node.destroy_node()
         try_shutdown(context=context)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import fcntl
+import gc
 import os
 import subprocess
 import time
@@ -17,6 +18,12 @@ LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp")) / "prosthesis_stack_domains"
 DOMAINS = range(120, 231)  # outside the 1..100 that ../shared/ros-env.sh gives interactive shells
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
+
+
+def release_ros_entities() -> None:
+    """Collect the nodes a test left behind: a shut-down rclpy context keeps its nodes' DDS endpoints alive
+    (matched by the next test on the same domain, and loading this process) until their handles are freed."""
+    gc.collect()
 
 
 @contextmanager
@@ -38,6 +45,7 @@ def claimed_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
         try:
             yield domain
         finally:
+            release_ros_entities()
             fcntl.flock(handle, fcntl.LOCK_UN)
             handle.close()
         return
@@ -71,6 +79,7 @@ def context(ros_domain: int) -> Iterator[Any]:
         yield ctx
     finally:
         try_shutdown(context=ctx)
+        release_ros_entities()
 
 
 def wait_for(condition: Callable[[], bool], timeout: float, poll: Callable[[], None] | None = None) -> bool:

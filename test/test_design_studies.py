@@ -191,6 +191,37 @@ def test_simulate_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
     assert main(["simulate", "--set", "nonsense", "-o", str(out)]) == 2
 
 
+def test_angles_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from prosthesis_sim.design import angles
+    from prosthesis_sim.models.finger import FingerParams, object_for
+
+    out = tmp_path / "sub" / "angles.png"
+    assert main(["design", "angles", "--step", "5", "--max-angle", "30", "-o", str(out)]) == 0  # 7 rows, not 17
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, "a real PNG plot"
+    text = capsys.readouterr().out
+    table = {}
+    for line in text.splitlines():
+        cells = line.split()
+        if len(cells) == 5 and cells[0].replace(".", "", 1).isdigit():
+            table[float(cells[0])] = [float(c) for c in cells[1:]]
+    assert sorted(table) == [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0], "one row per initial angle, 0-30 deg by 5"
+    finger = FingerParams()
+    rows = {r.initial_angle_deg: r for r in angles.study(finger, object_for(finger), list(table), 1e-3)}
+    for deg in (15.0, 20.0, 25.0):
+        dead, contact, clearance_mm, breakaway = table[deg]
+        r = rows[deg]
+        assert math.isfinite(dead) and dead > 0.0, f"{deg} deg is clear of the dead centre"
+        assert (dead, contact, clearance_mm, breakaway) == pytest.approx(
+            (r.dead_zone, r.to_contact, r.clearance * 1e3, r.breakaway_rod_force), abs=0.051
+        ), f"the printed {deg} deg row is the study's"
+    assert math.isinf(table[0.0][0]), "the straight finger is locked at the crank's dead centre"
+    confirmed, _ = angles.verdict(list(rows.values()))
+    verdict = [line for line in text.splitlines() if line.startswith(("CONFIRMED", "REFUTED"))]
+    assert len(verdict) == 1 and verdict[0].startswith("CONFIRMED" if confirmed else "REFUTED")
+    assert "15-25 deg" in verdict[0] and f"wrote {out}" in text
+
+
 def test_parse_overrides() -> None:
     assert parse_overrides(["phalanx_dynamics.object=soft_foam", "stepper_driver.gear_ratio=30",
                             "phalanx_dynamics.object_position=[0.0, 0.06]"]) == {

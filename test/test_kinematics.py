@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from prosthesis_sim.errors import ParameterError
 from prosthesis_sim.models.kinematics import (
@@ -146,3 +148,41 @@ def test_dead_zone_shrinks_from_a_straight_finger_to_15_25_degrees() -> None:
     assert max(by_angle[a] for a in (15, 20, 25)) < by_angle[5], "15-25 deg is clear of the dead-centre zone"
     _, text = verdict(rows)
     assert "15-25" in text, "the study states its verdict on the paper's 15-25 deg claim"
+
+
+@st.composite
+def joint_ranges(draw: st.DrawFn) -> FingerParams:
+    """Finger parameters with random rest pose, joint limits and coupling ratios (3 or 4 joints)."""
+    n = draw(st.integers(3, 4))
+    angle = st.floats(0.0, 1.2)
+    q0 = [draw(angle) for _ in range(n)]
+    lower = [draw(st.floats(-math.pi / 2, a)) for a in q0]
+    upper = [draw(st.floats(max(a, 1e-3), math.pi)) for a in q0]
+    coupling = [1.0] + [draw(st.floats(0.2, 3.0)) for _ in range(n - 1)]
+    return FingerParams(
+        joint_names=tuple(f"j{i}" for i in range(n)),
+        link_lengths=(0.03,) * n,
+        link_masses=(0.01,) * n,
+        initial_angles=tuple(q0),
+        joint_lower=tuple(lower),
+        joint_upper=tuple(upper),
+        coupling_ratios=tuple(coupling),
+        return_spring_stiffness=(0.01,) * n,
+        return_spring_preload=(0.01,) * n,
+        joint_damping=(1e-4,) * n,
+        joint_friction=(1e-3,) * n,
+    )
+
+
+@settings(max_examples=200, deadline=None)
+@given(joint_ranges())
+def test_mcp_range_is_where_the_first_coupled_joint_reaches_a_limit(p: FingerParams) -> None:
+    """``q1_max``: the largest MCP angle that keeps every coupled joint within its upper limit, and one of them on
+    it; ``q1_min``: the rest pose (the extension stop; ``joint_lower`` <= ``initial_angles`` never binds first)."""
+    kin = FingerKinematics(p)
+    assert kin.q1_min == p.initial_angles[0], "the finger opens no further than its rest pose"
+    q_top = kin.joint_angles(kin.q1_max)
+    upper, lower = np.asarray(p.joint_upper), np.asarray(p.joint_lower)
+    assert np.all(q_top <= upper + 1e-12), f"every joint within its upper limit at q1_max: {q_top - upper}"
+    assert np.isclose(q_top, upper, rtol=0.0, atol=1e-12).any(), "and one joint on it (q1_max is not too small)"
+    assert np.all(kin.joint_angles(kin.q1_min) >= lower), "the rest pose respects the lower limits"

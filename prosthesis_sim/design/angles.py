@@ -125,7 +125,10 @@ def verdict(rows: list[AngleRow]) -> tuple[bool, str]:
     text = f"dead zone [motor rad] {parts}; 15-25 deg: {band_min:.2f}-{band_max:.2f}"
     if beyond:
         best = min(r.dead_zone for r in beyond)
-        text += f"; beyond 25 deg only {best:.2f} ({100 * (1 - best / band_min):.0f}% less than at 25 deg)"
+        at_25 = min(band, key=lambda r: abs(r.initial_angle_deg - 25.0)).dead_zone
+        change = 100 * (best / at_25 - 1)
+        trend = f"{-change:.0f}% less" if change < 0 else f"{change:.0f}% more"
+        text += f"; beyond 25 deg at least {best:.2f} ({trend} than at {25:g} deg)"
         touching = [r.initial_angle_deg for r in beyond if r.clearance <= 0.0]
         if touching:
             text += f", and from {min(touching):g} deg the default 60 mm object no longer fits"

@@ -103,8 +103,10 @@ class FingerSide:
         self._k_spring = sum(ci * ci * k for ci, k in zip(c, finger.return_spring_stiffness, strict=True))
         self._preload = sum(ci * p for ci, p in zip(c, finger.return_spring_preload, strict=True))
         self._damp = sum(ci * ci * b for ci, b in zip(c, finger.joint_damping, strict=True))
-        self._coulomb = sum(ci * mu for ci, mu in zip(c, finger.joint_friction, strict=True))
         self._v_fric = finger.friction_velocity
+        # joint i turns c_i times as fast as the MCP: its Coulomb torque mu_i tanh(c_i w / v), reduced by c_i
+        self._coulomb_terms = tuple((ci * mu, ci / self._v_fric)
+                                    for ci, mu in zip(c, finger.joint_friction, strict=True) if mu)
         self._rc = finger.crank_radius
         self._k_rod = finger.rod_stiffness
         self._c_rod = finger.rod_damping
@@ -356,8 +358,7 @@ class _Kernel:
         k_spring = side._k_spring
         preload = side._preload
         damp = side._damp
-        coulomb = side._coulomb
-        v_fric = side._v_fric
+        coulomb_terms = side._coulomb_terms
         reduced = side.reduced
         has_gravity = reduced.has_gravity
         reach = side._reach
@@ -401,7 +402,9 @@ class _Kernel:
                 dmass -= coeff_sigma * (sb * ca - cb * sa)
             lever = rc * sines[0]
             rod = k_rod * (x0 + vd * tau - rc * (cos_q10 - cosines[0])) + c_rod * (vd - lever * w)
-            force = rod * lever - k_spring * dq - preload - damp * w - coulomb * tanh(w / v_fric)
+            force = rod * lever - k_spring * dq - preload - damp * w
+            for reduced_mu, rate_over_v in coulomb_terms:
+                force -= reduced_mu * tanh(rate_over_v * w)
             if has_gravity:
                 force += reduced.gravity_force(q1)
             ox, oy, oz = ovel

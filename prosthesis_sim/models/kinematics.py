@@ -68,7 +68,12 @@ class FingerParams:
         math.pi / 2,
     )
     joint_lower: tuple[float, ...] = param(
-        (0.0, 0.0, 0.0), "anatomical lower joint limits (hyperextension stop)", "rad", -math.pi / 2, math.pi
+        (0.0, 0.0, 0.0),
+        "anatomical hyperextension limits; initial_angles must lie above them, and the rest pose itself is the "
+        "working lower stop (the rods and the return spring hold the finger on it)",
+        "rad",
+        -math.pi / 2,
+        math.pi,
     )
     joint_upper: tuple[float, ...] = param(
         (90 * DEG, 105 * DEG, 85 * DEG), "upper joint limits (full flexion)", "rad", 0.0, math.pi

@@ -4,6 +4,7 @@ rosbag2_bagfile_information:
   custom_data:
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
+    prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.scenario: '{"name": "grasp_hold_release", "duration":
       1.8, "commands": [[0.05, 20.0], [1.0, 0.0]]}'
   duration:

@@ -4,6 +4,7 @@ rosbag2_bagfile_information:
   custom_data:
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
+    prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.scenario: '{"name": "max_grip", "duration": 1.4, "commands":
       [[0.05, 70.0]]}'
   duration:
@@ -142,21 +143,6 @@ rosbag2_bagfile_information:
     topic_metadata:
       name: /finger/grasp/command
       offered_qos_profiles:
-      - avoid_ros_namespace_conventions: false
-        deadline:
-          nsec: 854775807
-          sec: 9223372036
-        depth: 0
-        durability: volatile
-        history: unknown
-        lifespan:
-          nsec: 854775807
-          sec: 9223372036
-        liveliness: automatic
-        liveliness_lease_duration:
-          nsec: 854775807
-          sec: 9223372036
-        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
