@@ -114,12 +114,15 @@ class Commander(Node):
 
     def _on_start(self, t0_ns: int) -> None:
         """Command times count from t_0 of /clock (lockstep); in realtime from the first tick at which the
-        controller is up and listening (a command published before that would be lost)."""
+        controller is up and listening (a command published before that would be lost) and the watcher hears
+        every topic."""
         if self.participant.mode == "lockstep":
             self.start_ns = t0_ns
 
     def _controller_listening(self) -> bool:
-        return self.controller_progress.latest is not None and self.command.publisher.get_subscription_count() > 0
+        heard = self.watch is None or self.watch.matched()
+        listening = self.command.publisher.get_subscription_count() > 0
+        return heard and listening and self.controller_progress.latest is not None
 
     def _step(self, t_from: int, t_to: int) -> None:
         if self.start_ns is None:
