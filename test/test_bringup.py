@@ -38,9 +38,11 @@ EXECUTABLES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "g
 
 
 def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int) -> None:
-    # a loaded CI machine delays wall-clock messages by more than the 50 ms stale-sensor limit now and then:
-    # this test is about the mode, so it allows the controller a longer sensor timeout
-    spec = GraphSpec(mode="realtime", overrides={"grasp_controller": {"sensor_timeout": 1.0}})
+    # a loaded machine delays wall-clock messages beyond the controller's 50 ms stale-sensor and 150 ms
+    # brake-release limits now and then (it FAULTs, as it should): this test is about the mode, so it allows
+    # the controller longer timeouts
+    patient = {"sensor_timeout": 1.0, "brake_release_timeout": 1.0, "brake_engage_timeout": 1.0}
+    spec = GraphSpec(mode="realtime", overrides={"grasp_controller": patient})
     run = run_scenario(spec, Scenario(duration=1.5, commands=((0.05, 20.0),)), deadline=60)
     watch = run.commanders["/finger"].watch
     assert watch.states[:2] == ["OPEN", "CLOSING"], "a grasp/command starts closing in realtime mode too"
