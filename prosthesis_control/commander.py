@@ -109,8 +109,10 @@ class Commander(Node):
                                        ready=self._ready)
 
     def _ready(self) -> bool:
-        heard = self.watch is None or self.watch.matched()
-        return heard and self.command.publisher.get_subscription_count() >= self.listeners
+        return self._watcher_hears() and self.command.publisher.get_subscription_count() >= self.listeners
+
+    def _watcher_hears(self) -> bool:
+        return self.watch is None or self.watch.matched()
 
     def _on_start(self, t0_ns: int) -> None:
         """Command times count from t_0 of /clock (lockstep); in realtime from the first tick at which the
@@ -120,9 +122,8 @@ class Commander(Node):
             self.start_ns = t0_ns
 
     def _controller_listening(self) -> bool:
-        heard = self.watch is None or self.watch.matched()
         listening = self.command.publisher.get_subscription_count() > 0
-        return heard and listening and self.controller_progress.latest is not None
+        return self._watcher_hears() and listening and self.controller_progress.latest is not None
 
     def _step(self, t_from: int, t_to: int) -> None:
         if self.start_ns is None:

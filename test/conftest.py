@@ -95,6 +95,22 @@ def wait_for(condition: Callable[[], bool], timeout: float, poll: Callable[[], N
     return condition()
 
 
+def child_pids(pid: int) -> list[int]:
+    """The direct children of process ``pid``."""
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
+    return [int(x) for x in out.stdout.split()]
+
+
+def alive(pid: int) -> bool:
+    """Process ``pid`` exists and is not a zombie."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and stat.read_text().split()[2] != "Z"
+
+
 def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
     """SIGTERM a process the test started; SIGKILL it if it has not exited within ``timeout`` seconds."""
     proc.terminate()

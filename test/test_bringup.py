@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from conftest import wait_for
+from conftest import alive, child_pids, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -111,11 +111,11 @@ def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path
                         lambda: executor.spin_once(timeout_sec=0.05)), "the bring-up steps the simulation"
     finally:
         try_shutdown(context=ctx)
-    children = _children(proc.pid)
+    children = child_pids(proc.pid)
     assert len(children) >= 6, "one process per node (5 finger nodes and sim_clock)"
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0, "Ctrl-C is a normal stop"
-    assert not [pid for pid in children if _alive(pid)], "no node process outlives the bring-up"
+    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
 
 
 def test_bringup_fails_fast_on_an_impossible_parameter(ros_domain: int) -> None:
@@ -123,20 +123,6 @@ def test_bringup_fails_fast_on_an_impossible_parameter(ros_domain: int) -> None:
                          text=True, timeout=60)
     assert out.returncode == 2
     assert out.stderr.strip().count("\n") == 0 and "r_int" in out.stderr, "one line naming the parameter"
-
-
-def _children(pid: int) -> list[int]:
-    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
-    return [int(x) for x in out.stdout.split()]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    stat = Path(f"/proc/{pid}/stat")
-    return stat.exists() and stat.read_text().split()[2] != "Z"
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import stop_process, wait_for
+from conftest import alive, child_pids, stop_process, wait_for
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -477,20 +477,6 @@ def test_bag_repair_keeps_the_chunks_before_a_damaged_record(tmp_path: Path) -> 
 # -- prosthesis bringup --------------------------------------------------------------------------------------
 
 
-def _children(pid: int) -> list[int]:
-    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True, check=False)
-    return [int(x) for x in out.stdout.split()]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    stat = Path(f"/proc/{pid}/stat")
-    return stat.exists() and stat.read_text().split()[2] != "Z"
-
-
 def _wait_for_sim_time(probe: Probe, seconds: float) -> None:
     """Until /clock reaches ``seconds`` of simulation time (t_0 repeats while the nodes start: not steps)."""
     from rosgraph_msgs.msg import Clock
@@ -510,12 +496,12 @@ def test_bringup_stops_every_child_on_sigterm(probe: Probe, procs: list[subproce
                             start_new_session=True)
     procs.append(proc)
     _wait_for_sim_time(probe, 0.1)
-    children = _children(proc.pid)
+    children = child_pids(proc.pid)
     assert len(children) >= 6, "one process per node (5 finger nodes and sim_clock)"
     _, err = stop(proc, signal.SIGTERM)
     assert proc.returncode == 0, f"SIGTERM is a normal stop: {err}"
     assert "Traceback" not in err, err
-    assert not [pid for pid in children if _alive(pid)], "no node process outlives the bring-up"
+    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
 
 
 def test_bringup_record_closes_a_bag_of_every_step_on_sigint(
@@ -526,11 +512,11 @@ def test_bringup_record_closes_a_bag_of_every_step_on_sigint(
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     procs.append(proc)
     _wait_for_sim_time(probe, 0.2)
-    children = _children(proc.pid)
+    children = child_pids(proc.pid)
     assert len(children) >= 7, "one process per node, the recorder too"
     out, err = stop(proc, signal.SIGINT)
     assert proc.returncode == 0, err
-    assert not [pid for pid in children if _alive(pid)], "no node process outlives the bring-up"
+    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
     assert f"recording {bag}" in out, out
     assert (bag / "metadata.yaml").exists(), "the recorder closed the bag"
     with open_bag(bag) as reader:

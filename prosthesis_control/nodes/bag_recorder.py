@@ -223,11 +223,8 @@ class BagRecorder(Node):
         numbers = declare_params(self, RecorderParams)
         self.input_timeout = numbers.input_timeout
         self.queue_depth = numbers.queue_depth
-        flush_interval = numbers.flush_interval
         self.verify_cdr = bool(declare("verify_cdr", False, "decode every message with rosbags and count failures"))
         self.executor_kind = str(declare("executor", "events", "events or single (used by main)"))
-        discovery_period = numbers.discovery_period
-        diagnostics_period = numbers.diagnostics_period
 
         use_sim_time = str(bool(self.get_parameter("use_sim_time").value)).lower()
         self.counts = RecorderCounts()
@@ -245,7 +242,7 @@ class BagRecorder(Node):
         self._writer_error: BaseException | None = None
         self._writer_thread = threading.Thread(
             target=self._write_loop,
-            args=(out, flush_interval, {
+            args=(out, numbers.flush_interval, {
                 "prosthesis_stack.timestamps": (
                     "lockstep: header.stamp of stamped messages, step time of unstamped ones"
                     if self.lockstep else "receive time, node clock"),
@@ -296,8 +293,8 @@ class BagRecorder(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._scan()
-        self.create_timer(discovery_period, self._scan, clock=steady)
-        self.create_timer(diagnostics_period, self._publish_diagnostics, clock=steady)
+        self.create_timer(numbers.discovery_period, self._scan, clock=steady)
+        self.create_timer(numbers.diagnostics_period, self._publish_diagnostics, clock=steady)
         self.get_logger().info(
             f"recording {'all topics' if self.all_topics else f'{len(self._wanted)} topics'} "
             f"into {self.writer.path} ({self.storage})"

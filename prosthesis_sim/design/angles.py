@@ -128,7 +128,7 @@ def verdict(rows: list[AngleRow]) -> tuple[bool, str]:
         at_25 = min(band, key=lambda r: abs(r.initial_angle_deg - 25.0)).dead_zone
         change = 100 * (best / at_25 - 1)
         trend = f"{-change:.0f}% less" if change < 0 else f"{change:.0f}% more"
-        text += f"; beyond 25 deg at least {best:.2f} ({trend} than at {25:g} deg)"
+        text += f"; beyond 25 deg at least {best:.2f} ({trend} than at 25 deg)"
         touching = [r.initial_angle_deg for r in beyond if r.clearance <= 0.0]
         if touching:
             text += f", and from {min(touching):g} deg the default 60 mm object no longer fits"
