@@ -13,7 +13,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 
 venv: $(STAMP)
 
-$(STAMP): setup.py setup.cfg package.xml
+$(STAMP): setup.py setup.cfg package.xml prosthesis_stack/registry.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --upgrade "pip>=23" "setuptools>=65,<81" "wheel"
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test,lint]"

@@ -1,7 +1,10 @@
 """ament_python package prosthesis_stack: `colcon build` then `ros2 run prosthesis_stack <node>`,
 or `pip install .` for the same executables on PATH."""
 
+import importlib.util
+import sys
 from pathlib import Path
+from types import ModuleType
 
 from setuptools import find_packages, setup
 
@@ -14,17 +17,16 @@ def _files(folder: str, pattern: str) -> list[str]:
     return sorted(str(p) for p in (HERE / folder).glob(pattern) if p.is_file())
 
 
-NODES = {
-    "stepper_driver": "prosthesis_sim.nodes.stepper_driver:main",
-    "brake": "prosthesis_sim.nodes.brake:main",
-    "phalanx_dynamics": "prosthesis_sim.nodes.phalanx_dynamics:main",
-    "force_sensor": "prosthesis_sim.nodes.force_sensor:main",
-    "sim_clock": "prosthesis_stack.nodes.sim_clock:main",
-    "grasp_controller": "prosthesis_control.nodes.grasp_controller:main",
-    "bag_recorder": "prosthesis_stack.nodes.bag_recorder:main",
-    "bag_player": "prosthesis_stack.nodes.bag_player:main",
-    "prosthesis": "prosthesis_stack.cli.main:main",
-}
+def _registry() -> ModuleType:
+    """prosthesis_stack/registry.py loaded by its path: the build environment has neither this package on the path
+    nor its dependencies, and the registry needs only the standard library."""
+    spec = importlib.util.spec_from_file_location("_prosthesis_registry", HERE / PACKAGE / "registry.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses resolve the module's annotations through sys.modules
+    spec.loader.exec_module(module)
+    return module
+
 
 setup(
     name=PACKAGE,
@@ -58,5 +60,5 @@ setup(
     maintainer_email="maintainers@prosthesis-stack.org",
     description="Stepper-driven prosthetic finger simulation and grasp control for ROS 2 Jazzy",
     license="Apache-2.0",
-    entry_points={"console_scripts": [f"{name} = {target}" for name, target in NODES.items()]},
+    entry_points={"console_scripts": _registry().console_scripts()},
 )

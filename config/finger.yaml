@@ -1,11 +1,19 @@
 # Finger side (node phalanx_dynamics): prosthesis_sim.models.kinematics.FingerParams, SI units.
 # Transmission shared with stepper_driver: x_drive = pulley_radius * theta / gear_ratio.
-# With these values d(theta_motor)/dx_tip ~ 200 rad/m at rest (q1 = 20 deg) and ~ 410 rad/m at contact
-# with the default cylinder (q1 ~ 39 deg): a NEMA 17 at 0.2 N*m pushes ~ 80 N at the fingertip, 0.4 N*m ~ 160 N.
+# The gear (ratio, efficiencies: StepperParams applies them on the motor shaft) and its strength with the drive
+# rod's (DrivetrainStrength, prosthesis_sim/models/transmission.py, read by the design studies). What the
+# transmission gives at the fingertip: prosthesis design holding | sensor.
 /**:
   ros__parameters:
-    gear_ratio: 50.0
+    gear_ratio: 70.0                    # re-derived for the datasheet Km (0.166 N*m/A) and gear losses: docs/fidelity.md
     pulley_radius: 0.006
+    gear_efficiency: 0.729              # 3-stage planetary, 0.9 per mesh (catalogue 50:1 gearheads: 73 %)
+    gear_backdrive_efficiency: 0.702    # (2 - 1/0.9)^3, same mesh friction with the load driving
+/**/drivetrain:  # no node: the strength limits the design studies check (prosthesis design holding)
+  ros__parameters:
+    gear_rated_torque: 3.0              # [N*m] NEMA 17 planetary gearhead, max. permissible (5 N*m momentary)
+    rod_diameter: 0.002                 # [m] solid drive rod (yields at 675 N)
+    rod_yield_strength: 215.0e+6        # [Pa] AISI 304 stainless, annealed
 /**/phalanx_dynamics:  # any namespace: the nodes run under /finger (or /fingerN)
   ros__parameters:
     joint_names: ["mcp", "pip", "dip"]
@@ -14,7 +22,18 @@
     initial_angles: [0.3490658503988659, 0.3490658503988659, 0.3490658503988659]   # 20 deg each
     joint_lower: [0.0, 0.0, 0.0]
     joint_upper: [1.5707963267948966, 1.8325957145940461, 1.4835298641951802]    # 90, 105, 85 deg
-    coupling_ratios: [1.0, 1.0, 0.75]
+    # coupling rods: four_bar (closed four-bars; the rod lengths close the loop at the rest pose) or linear
+    coupling_law: four_bar
+    coupling_ratios: [1.0, 1.0, 0.75]          # linear law only: dq_i/dq1
+    # four_bar: per coupled joint (pip, dip): anchor pivot on the link before (palm / proximal phalanx) about
+    # the joint before, lever pivot on the phalanx the joint turns; angles in that link's frame
+    four_bar_anchor_radius: [0.0064, 0.0040]
+    four_bar_anchor_angle: [2.4609142453120048, 2.4609142453120048]    # 141 deg
+    four_bar_lever_radius: [0.0060, 0.0053]
+    four_bar_lever_angle: [-2.8623399732707004, -2.8623399732707004]   # -164 deg
+    # slider_crank (crank pin, lever r_c sin q1: dead centre at a straight finger; departs from the paper)
+    # or pulley (the paper's dl = r1 dphi, constant lever r_c)
+    transmission: slider_crank
     crank_radius: 0.010
     rod_stiffness: 1000000.0
     rod_damping: 20.0

@@ -22,6 +22,7 @@
     max_acceleration: 2000.0     # rad/s^2, assumed
     chopper: averaged
     current_loop_time_constant: 1.0e-4   # s, averaged chopper loop, assumed
+    back_emf_compensation: 0.0   # chopper without back-EMF feed-forward (as the NEMA 17 preset)
     pwm_frequency: 20000.0       # Hz, used with chopper: pwm
     substep: 7.0e-5              # s, RK4 sub-step (<= current loop time constant; 15 per 1 ms)
     solver: direct

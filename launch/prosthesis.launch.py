@@ -1,15 +1,22 @@
-"""Launch one finger of prosthesis_stack on a full ROS 2 Jazzy install (launch / launch_ros).
+"""One finger of prosthesis_stack, or a hand of several, as ``prosthesis bringup`` starts it (launch / launch_ros).
 
-    ros2 launch prosthesis_stack prosthesis.launch.py namespace:=/finger mode:=lockstep
+    ros2 launch prosthesis_stack prosthesis.launch.py [namespace:=/finger] [mode:=lockstep|realtime]
+        [controller:=true|false] [params_file:=FILE] [fingers:=N] [participants:=/my_controller]
+        [record:=BAG] [storage:=mcap|sqlite3] [real_time_factor:=0]
+    ros2 launch prosthesis_stack prosthesis.launch.py --show-args      (what each argument means)
 
-The same graph as ``prosthesis bringup`` (which is what this machine, without launch_ros, uses). Parameters come
-from the shipped presets in share/prosthesis_stack/config plus an optional ``params_file``. Discovery stays on
-loopback unless ROS_AUTOMATIC_DISCOVERY_RANGE is set in the environment.
+``hand.launch.py`` (``fingers:=5``), ``plant.launch.py`` (no grasp_controller: your controller) and
+``record.launch.py`` (``record:=BAG`` required) are this file with other defaults.
+
+The nodes, the shipped presets and every node's parameters come from ``prosthesis_stack.graph`` (the code
+``prosthesis bringup`` runs), so both start the same graph, checked the same way before any process starts: a bad
+value stops the launch with one line naming the parameter. Discovery stays on loopback unless
+ROS_AUTOMATIC_DISCOVERY_RANGE is set. Every node stops when this launch process dies, whatever ends it
+(``ros2 launch`` itself leaves its children running when it gets SIGTERM).
 """
 
 import os
 
-from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
@@ -17,41 +24,57 @@ from launch_ros.actions import Node
 from launch import LaunchDescription
 
 PACKAGE = "prosthesis_stack"
-PLANT = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor")
-CONTROLLER = "grasp_controller"
-PRESETS = ("finger.yaml", "motor_nema17_17hs4401.yaml", "brake.yaml", "sensor.yaml", "grasp.yaml")
+
+ARGUMENTS = (
+    ("namespace", "/finger", "finger namespace; with fingers > 1 the fingers are NAMESPACE1 ... NAMESPACEn"),
+    ("mode", "lockstep", "lockstep: deterministic steps on /clock (sim_clock); realtime: wall-clock timers"),
+    ("controller", "true", "start grasp_controller; false leaves motor/command, motor/enable and brake/command "
+                           "to your controller (docs/own_controller.md)"),
+    ("params_file", "", "extra ROS params-file(s) on top of the shipped presets, comma-separated; a preset "
+                        "name such as motor_pm48 works too"),
+    ("fingers", "1", "number of fingers (a hand)"),
+    ("participants", "", "lockstep: comma-separated node names sim_clock also waits for each step, e.g. your "
+                         "controller /my_controller (with controller:=false the stepper driver then waits for "
+                         "its motor/command)"),
+    ("record", "", "record the contract topics into this new bag directory (the recorder joins the lockstep)"),
+    ("storage", "mcap", "bag storage: mcap or sqlite3"),
+    ("real_time_factor", "0.0", "lockstep pacing: simulated seconds per wall second (0 = as fast as possible)"),
+)
+
+
+def _split(value):
+    return [item.strip() for item in value.split(",") if item.strip()]
+
+
+def graph_launches(context):
+    """The graph's node launches from the launch arguments (the one place this file imports the package)."""
+    from prosthesis_stack.graph import GraphSpec, node_launches, validate_launches
+
+    def arg(name):
+        return LaunchConfiguration(name).perform(context)
+
+    spec = GraphSpec(
+        mode=arg("mode"), namespace=arg("namespace"), fingers=int(arg("fingers")),
+        controller=arg("controller").lower() in ("true", "1", "yes"), params_files=_split(arg("params_file")),
+        extra_participants=["/" + name.strip("/") for name in _split(arg("participants"))],
+        real_time_factor=float(arg("real_time_factor")), record=arg("record") or None, storage=arg("storage"),
+    )
+    launches = node_launches(spec)
+    validate_launches(launches)
+    return launches
 
 
 def _nodes(context, *args, **kwargs):
-    namespace = "/" + LaunchConfiguration("namespace").perform(context).strip("/")
-    mode = LaunchConfiguration("mode").perform(context)
-    extra = LaunchConfiguration("params_file").perform(context)
-    with_controller = LaunchConfiguration("controller").perform(context).lower() == "true"
-    config = os.path.join(get_package_share_directory(PACKAGE), "config")
-    params = [os.path.join(config, name) for name in PRESETS] + ([extra] if extra else [])
-    wiring = {"mode": mode, "use_sim_time": mode == "lockstep"}
-    names = [*PLANT, CONTROLLER] if with_controller else list(PLANT)
-    actions = []
-    for name in names:
-        node_params = [*params, wiring]
-        if name == "stepper_driver":
-            node_params.append({"wait_for_command": with_controller and mode == "lockstep"})
-        actions.append(Node(package=PACKAGE, executable=name, namespace=namespace, parameters=node_params,
-                            output="screen"))
-    if mode == "lockstep":
-        participants = [f"{namespace}/{n}" for n in names]
-        actions.append(Node(package=PACKAGE, executable="sim_clock", parameters=[{"participants": participants}],
-                            output="screen"))
-    return actions
+    return [Node(package=PACKAGE, executable=launch.name, namespace=launch.namespace, parameters=[launch.params],
+                 output="screen")
+            for launch in graph_launches(context)]
 
 
 def generate_launch_description():
     return LaunchDescription([
         SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")),
-        DeclareLaunchArgument("namespace", default_value="/finger"),
-        DeclareLaunchArgument("mode", default_value="lockstep", description="lockstep or realtime"),
-        DeclareLaunchArgument("params_file", default_value="", description="extra ROS params-file"),
-        DeclareLaunchArgument("controller", default_value="true", description="start grasp_controller"),
+        SetEnvironmentVariable("PROSTHESIS_STOP_WITH_PARENT", str(os.getpid())),  # prosthesis_base.ros.runtime
+        *[DeclareLaunchArgument(name, default_value=default, description=text) for name, default, text in ARGUMENTS],
         OpaqueFunction(function=_nodes),
     ])

@@ -36,6 +36,7 @@ class Spec:
     choices: tuple[str, ...] | None = None
 
     def allowed(self) -> str:
+        """What the spec allows, as error messages and descriptors say it (``allowed range (0, 1] kg``)."""
         if self.choices is not None:
             return "must be one of " + ", ".join(self.choices)
         lo = "-inf" if self.low is None else f"{self.low:g}"
@@ -91,14 +92,6 @@ def positive(default: float, description: str, unit: str, high: float | None = N
     return param(default, description, unit, 0.0, high, low_open=True)
 
 
-def spec_of(cls_or_obj: Any, name: str) -> Spec:
-    for f in fields(cls_or_obj):
-        if f.name == name:
-            spec: Spec = f.metadata["spec"]
-            return spec
-    raise KeyError(name)
-
-
 def specs(cls_or_obj: Any) -> dict[str, Spec]:
     """All parameter specs of a parameter dataclass, by field name."""
     return {f.name: f.metadata["spec"] for f in fields(cls_or_obj) if "spec" in f.metadata}
@@ -142,15 +135,6 @@ def from_mapping(cls: type[T], values: Mapping[str, Any], *, strict: bool = True
         default = f.default if f.default is not dataclasses.MISSING else None
         kwargs[key] = _coerce(value, default)
     return cls(**kwargs)
-
-
-def to_mapping(obj: Any) -> dict[str, Any]:
-    """Field name -> value (tuples as lists), the inverse of :func:`from_mapping`."""
-    out: dict[str, Any] = {}
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        out[f.name] = list(value) if isinstance(value, tuple) else value
-    return out
 
 
 def replace(obj: T, **changes: Any) -> T:

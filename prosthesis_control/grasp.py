@@ -1,6 +1,6 @@
 """The grasp controller: state machine, brake sequencing and force regulation. No rclpy.
 
-A Romano et al. (2011) style grasp state machine (REFERENCE.md section 4: Close → Load → Hold → Unload →
+A Romano et al. (2011) style grasp state machine (docs/reference.md section 4: Close → Load → Hold → Unload →
 Open), adapted to a position-commanded stepper with a spring-applied (power-off) brake on its shaft:
 
     OPEN → CLOSING → SQUEEZING → HOLDING → RELEASING → OPEN,   and FAULT from any driving state.
@@ -19,7 +19,10 @@ Open), adapted to a position-commanded stepper with a spring-applied (power-off)
   ``brake_engage_wait`` and reports at least ``brake_engaged_fraction`` of ``brake_nominal_torque`` the
   motor is switched off.
 - HOLDING: motor off, brake on. A force drop below ``F_target·(1 − slip_drop_fraction)`` is a slip:
-  re-grip to ``F_target·(1 + slip_margin)``. A new target re-squeezes; target 0 releases.
+  re-grip to ``F_target·(1 + slip_margin)``. A slower drop below the hold band ``F_target·(1 − hold_band)``
+  that lasts ``hold_band_time`` is a viscoelastic object or pad relaxing under the brake (creep): re-squeeze to
+  ``F_target`` (counted in ``resqueezes``) through the same unlock sequence, then brake and switch the motor off
+  again, so the motor is on only while it re-squeezes. A new target re-squeezes; target 0 releases.
 - RELEASING: energise the motor at the present angle, after ``brake_release_lead`` release the brake,
   wait for its torque to vanish, drive to ``open_angle`` at ``release_speed``.
 - FAULT: brake engaged, motor energised holding the angle it had when the fault came; left only by a
@@ -49,7 +52,7 @@ _TIME_EPS = 1e-9  # [s] float slack when comparing step times (1 ms steps, stamp
 
 
 class GraspState(str, Enum):
-    """The published ``grasp/state`` values (CONTRACT.md)."""
+    """The published ``grasp/state`` values (docs/interface.md)."""
 
     OPEN = "OPEN"
     CLOSING = "CLOSING"
@@ -76,9 +79,9 @@ class GraspParams:
 
     max_grip_force: float = positive(70.0, "largest grip force ever regulated to; above it the law backs off", "N")
     contact_threshold: float = positive(1.2, "measured force that signals contact (Romano et al. 2011)", "N")
-    close_speed: float = positive(30.0, "motor rotor speed while closing towards contact", "rad/s")
+    close_speed: float = positive(40.0, "motor rotor speed while closing towards contact", "rad/s")
     open_angle: float = param(0.0, "motor angle of the open finger", "rad")
-    max_motor_angle: float = param(40.0, "motor angle of the fully closed finger (end of travel)", "rad")
+    max_motor_angle: float = param(56.0, "motor angle of the fully closed finger (end of travel)", "rad")
     free_travel: float = param(
         0.0, "travel past open_angle within which a force reading is not accepted as contact", "rad", 0.0
     )
@@ -113,13 +116,21 @@ class GraspParams:
     brake_engage_timeout: float = positive(0.2, "brake engage without holding-torque report: FAULT", "s")
     brake_release_lead: float = positive(0.02, "motor energised and holding this long before brake release", "s")
     brake_release_timeout: float = positive(0.15, "longest wait for the brake to report no torque", "s")
-    release_speed: float = positive(30.0, "motor rotor speed while opening", "rad/s")
+    release_speed: float = positive(50.0, "motor rotor speed while opening", "rad/s")
     position_tolerance: float = positive(0.02, "motor angle error counted as arrived (open / end of travel)", "rad")
     slip_drop_fraction: float = param(
         0.15, "relative force drop while holding that counts as slip", "", 0.0, 1.0, low_open=True, high_open=True
     )
     slip_min_drop: float = param(0.25, "least absolute force drop that counts as slip (noise floor)", "N", 0.0)
     slip_margin: float = param(0.2, "re-grip target = target·(1 + slip_margin)", "", 0.0, 2.0)
+    hold_band: float = param(
+        0.05, "relative force drop while holding that re-squeezes a creeping (viscoelastic) object to the target",
+        "", 0.0, 1.0, low_open=True, high_open=True,
+    )
+    hold_band_time: float = positive(
+        0.05, "time the force must stay below the hold band before a re-squeeze (a slip falls through it faster)",
+        "s",
+    )
     stall_window: float = positive(0.1, "time without stall_min_progress of travel that is a stall", "s")
     stall_min_progress: float = positive(0.05, "travel that counts as progress", "rad")
     sensor_timeout: float = positive(0.05, "force data older than this (sim time) is stale: FAULT", "s")
@@ -152,6 +163,13 @@ class GraspParams:
             self.stiffness_min,
             f"must be smaller than stiffness_prior = {self.stiffness_prior:g}",
             "N/rad",
+        )
+        require(
+            self.hold_band < self.slip_drop_fraction,
+            "hold_band",
+            self.hold_band,
+            f"must be smaller than slip_drop_fraction = {self.slip_drop_fraction:g} (a slower, smaller drop than a "
+            "slip: creep)",
         )
         require(
             self.brake_released_fraction < self.brake_engaged_fraction,
@@ -218,6 +236,7 @@ class GraspDiagnostics:
 
     slips: int = 0
     regrips: int = 0
+    resqueezes: int = 0
     stalls: int = 0
     rejected_targets: int = 0
     clamped_targets: int = 0
@@ -267,6 +286,7 @@ class _Counters:
         "regrips",
         "rejected_inputs",
         "rejected_targets",
+        "resqueezes",
         "saturated_samples",
         "slips",
         "stale_faults",
@@ -308,6 +328,15 @@ class GraspController:
 
     # ------------------------------------------------------------------ public API
 
+    def retune(self, params: GraspParams) -> None:
+        """New parameters from the next :meth:`step` on, keeping the state, the target, the stiffness estimate and
+        its reference, the stall window's reference and the counters."""
+        self.params = params
+        est = self._estimator
+        est.sensor_lag, est.stiffness_min = params.sensor_lag, params.stiffness_min
+        est.stiffness_prior, est.force_margin = params.stiffness_prior, params.stiffness_force_margin
+        self._stall.window, self._stall.min_progress = params.stall_window, params.stall_min_progress
+
     @property
     def state(self) -> GraspState:
         """The state after the last :meth:`step`."""
@@ -342,6 +371,7 @@ class GraspController:
         self._brake_free = False
         self._contact_samples = 0
         self._settle_since: float | None = None
+        self._below_band_since: float | None = None
         self._overforce_since: float | None = None
         self._lost_base = 0
         self._lost_now = 0
@@ -498,6 +528,7 @@ class GraspController:
         self._reason = reason
         self._phase = _Phase.ACTIVE if self._brake_free else _Phase.UNLOCK
         self._settle_since = None
+        self._below_band_since = None
         self._contact_samples = 0
         self._stall.reset()
         if not keep_command:
@@ -590,10 +621,12 @@ class GraspController:
     def _step_open(self, inputs: GraspInputs, dt: float) -> None:
         p = self.params
         if self._phase is _Phase.UNLOCK:
+            # hold the rotor where it is until the brake is free: a controller (re)started with the finger closed
+            # must not drive against the brake (the motor slips steps and the controller loses its angle)
+            self._command = self._angle
             if self._unlock(inputs) == _UNLOCK_WAIT:
                 return
             self._phase = _Phase.ACTIVE
-            self._command = self._angle
         if self._command > p.open_angle:
             self._command = max(self._command - p.release_speed * dt, p.open_angle)
         else:
@@ -705,20 +738,13 @@ class GraspController:
             if self._settle_since is None:
                 self._settle_since = t
             elif t - self._settle_since >= p.settle_time:
-                self._phase = _Phase.LOCK
-                self._set_brake(True, t)
-                self._reason = f"settled at {force:.2f} N: engaging the brake"
+                self._hold(t, force)
         else:
             self._settle_since = None
 
     def _step_holding(self, inputs: GraspInputs, stale: bool) -> None:
         p = self.params
-        if self._check_stale(inputs, stale):
-            return
-        if inputs.brake_torque < p.brake_holding_torque:
-            self._fault(
-                f"brake lost holding torque ({inputs.brake_torque:.3f} N*m < {p.brake_holding_torque:.3f} N*m)"
-            )
+        if self._check_stale(inputs, stale) or self._hold_lost(inputs):
             return
         self._check_overforce(inputs)
         setpoint = self._setpoint()
@@ -727,7 +753,10 @@ class GraspController:
             self._enter(GraspState.SQUEEZING, f"over-force {force:.1f} N while holding: backing off")
             return
         drop = setpoint - force
-        if drop > p.slip_drop_fraction * setpoint and drop >= p.slip_min_drop:
+        if drop < p.slip_min_drop:
+            self._below_band_since = None
+            return
+        if drop > p.slip_drop_fraction * setpoint:
             self._count("slips")
             self._count("regrips")
             self._target = min(setpoint * (1.0 + p.slip_margin), p.force_ceiling)
@@ -736,6 +765,34 @@ class GraspController:
                 f"slip: force {force:.2f} N below {setpoint * (1.0 - p.slip_drop_fraction):.2f} N, "
                 f"re-grip to {self._setpoint():.2f} N",
             )
+        elif drop <= p.hold_band * setpoint:
+            self._below_band_since = None
+        elif self._below_band_since is None:
+            self._below_band_since = inputs.time
+        elif inputs.time - self._below_band_since >= p.hold_band_time - _TIME_EPS:
+            self._count("resqueezes")
+            self._enter(
+                GraspState.SQUEEZING,
+                f"creep: force {force:.2f} N below the hold band {setpoint * (1.0 - p.hold_band):.2f} N, "
+                f"re-squeeze to {setpoint:.2f} N",
+            )
+
+    def _hold(self, t: float, force: float) -> None:
+        """The force has settled: hold it. Here on the brake: engage it; SQUEEZING's LOCK phase then waits for
+        its torque and switches the motor off."""
+        self._phase = _Phase.LOCK
+        self._set_brake(True, t)
+        self._reason = f"settled at {force:.2f} N: engaging the brake"
+
+    def _hold_lost(self, inputs: GraspInputs) -> bool:
+        """FAULT (returns True) when what holds the object while HOLDING gives way: here the brake's torque."""
+        p = self.params
+        if inputs.brake_torque < p.brake_holding_torque:
+            self._fault(
+                f"brake lost holding torque ({inputs.brake_torque:.3f} N*m < {p.brake_holding_torque:.3f} N*m)"
+            )
+            return True
+        return False
 
     def _step_releasing(self, inputs: GraspInputs, dt: float) -> None:
         p = self.params

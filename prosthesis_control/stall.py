@@ -1,4 +1,4 @@
-"""Stall detection from position progress over a time window (REFERENCE.md section 4).
+"""Stall detection from position progress over a time window (docs/reference.md section 4).
 
 Velocity alone is a poor stall signal (it hangs in simulation, and a stepper that lost synchronism can
 oscillate with non-zero velocity while going nowhere). Here a motor is stalled when, while the controller

@@ -1,20 +1,20 @@
 """The plant's configuration: what the plant nodes and the in-process reference build their models from.
 
-:class:`PlantConfig` is built from the same params-files the nodes read (``config/*.yaml``), through the same
-parameter dataclasses (:mod:`prosthesis_sim.node_params`), so the reference and the graph cannot disagree about
-a number. :func:`rod_drive` is the one place the motor angle becomes the drive-rod position (eq. 1, last row).
+Each field of :class:`PlantConfig` is the parameter dataclass of one model and names (field metadata ``node``)
+the node whose parameters configure it, so a configuration built from params-files (:meth:`from_sections`)
+holds exactly the numbers those nodes would declare. :func:`rod_drive` is the one place the motor angle
+becomes the drive-rod position (eq. 1, last row).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from prosthesis_base import config
-from prosthesis_base.params import require
-from prosthesis_base.shell_params import split_params
+from prosthesis_base.params import from_mapping, require
 from prosthesis_sim.models.brake import BrakeParams
 from prosthesis_sim.models.contact import ObjectParams
 from prosthesis_sim.models.driver import DriverParams
@@ -22,9 +22,9 @@ from prosthesis_sim.models.finger import object_for
 from prosthesis_sim.models.kinematics import FingerParams
 from prosthesis_sim.models.sensor import ForceSensorParams
 from prosthesis_sim.models.stepper import StepperParams
-from prosthesis_sim.node_params import PLANT_NODE_PARAMS
 
 Sections = dict[str, dict[str, Any]]
+Overrides = Mapping[str, Mapping[str, Any]]
 
 
 def rod_drive(finger: FingerParams, theta: float, omega: float) -> tuple[float, float]:
@@ -33,28 +33,20 @@ def rod_drive(finger: FingerParams, theta: float, omega: float) -> tuple[float, 
     return scale * theta, scale * omega
 
 
-def merged_sections(files: Sequence[str | Path] = (), *, defaults: bool = True) -> Sections:
-    """The shipped presets (unless ``defaults=False``), then ``files``, merged section by section."""
-    return config.merge([*(config.default_files() if defaults else []), *files])
-
-
-def node_dataclasses(merged: Sections, name: str, classes: Sequence[type[Any]],
-                     overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict[type[Any], Any]:
-    """The dataclasses of node ``name`` from merged params-file sections plus per-node ``overrides``."""
-    shared = merged.get(config.WILDCARD, {}).keys()
-    values = {**config.node_params(merged, name), **(overrides or {}).get(name, {})}
-    return split_params(name, classes, values, shared)
+def node_values(merged: Sections, nodes: Sequence[str], overrides: Overrides | None = None) -> Sections:
+    """Each node's parameters: its params-file sections (the ``/**`` one first), then its ``overrides``."""
+    return {node: {**config.node_params(merged, node), **(overrides or {}).get(node, {})} for node in nodes}
 
 
 @dataclass(frozen=True)
 class PlantConfig:
     """Every plant model's parameters, as the plant nodes would get them from the same params-files."""
 
-    motor: StepperParams = field(default_factory=StepperParams)
-    driver: DriverParams = field(default_factory=DriverParams)
-    brake: BrakeParams = field(default_factory=BrakeParams)
-    finger: FingerParams = field(default_factory=FingerParams)
-    sensor: ForceSensorParams = field(default_factory=ForceSensorParams)
+    motor: StepperParams = field(default_factory=StepperParams, metadata={"node": "stepper_driver"})
+    driver: DriverParams = field(default_factory=DriverParams, metadata={"node": "stepper_driver"})
+    brake: BrakeParams = field(default_factory=BrakeParams, metadata={"node": "brake"})
+    finger: FingerParams = field(default_factory=FingerParams, metadata={"node": "phalanx_dynamics"})
+    sensor: ForceSensorParams = field(default_factory=ForceSensorParams, metadata={"node": "force_sensor"})
 
     def __post_init__(self) -> None:
         require(self.driver.gear_ratio == self.finger.gear_ratio, "gear_ratio", self.driver.gear_ratio,
@@ -63,31 +55,24 @@ class PlantConfig:
 
     @property
     def obj(self) -> ObjectParams:
+        """The grasped object the finger's ``object`` parameter names."""
         return object_for(self.finger)
 
-    @staticmethod
-    def plant_fields(merged: Sections, overrides: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
-        """The constructor arguments of :class:`PlantConfig` from merged params-file sections."""
-
-        def node(name: str) -> dict[type[Any], Any]:
-            return node_dataclasses(merged, name, PLANT_NODE_PARAMS[name], overrides)
-
-        stepper = node("stepper_driver")
-        return {
-            "motor": stepper[StepperParams],
-            "driver": stepper[DriverParams],
-            "brake": node("brake")[BrakeParams],
-            "finger": node("phalanx_dynamics")[FingerParams],
-            "sensor": node("force_sensor")[ForceSensorParams],
-        }
+    @classmethod
+    def section_fields(cls, merged: Sections, overrides: Overrides | None = None) -> dict[str, Any]:
+        """The constructor arguments whose fields name a node, built from that node's parameters in merged
+        params-file sections plus per-node ``overrides``. Names a field's class does not have are left to the
+        node's other dataclasses (the system level checks a whole node's values: ``prosthesis_stack``)."""
+        configured = [f for f in fields(cls) if "node" in f.metadata]
+        values = node_values(merged, [f.metadata["node"] for f in configured], overrides)
+        return {f.name: from_mapping(f.default_factory, values[f.metadata["node"]], strict=False)  # type: ignore[arg-type]
+                for f in configured}
 
     @classmethod
-    def from_files(
-        cls,
-        files: Sequence[str | Path] = (),
-        overrides: Mapping[str, Mapping[str, Any]] | None = None,
-        *,
-        defaults: bool = True,
-    ) -> PlantConfig:
-        """The shipped presets (unless ``defaults=False``), then ``files``, then per-node ``overrides``."""
-        return cls(**cls.plant_fields(merged_sections(files, defaults=defaults), overrides))
+    def from_files(cls, files: Sequence[str | Path] = (), overrides: Overrides | None = None) -> PlantConfig:
+        """The dataclass defaults, then ``files`` (merged in order), then per-node ``overrides``.
+
+        The shipped presets of a bring-up (``prosthesis_stack.registry.default_files``) are the system's
+        choice: ``prosthesis_stack.system.SystemConfig.from_files`` adds them.
+        """
+        return cls(**cls.section_fields(config.merge(files), overrides))

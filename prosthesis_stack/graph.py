@@ -15,27 +15,36 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import yaml
 
 from prosthesis_base import config
+from prosthesis_stack import registry
+from prosthesis_stack.node_params import check_shared, split_params
 
-PLANT_NODES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor")
-CONTROLLER_NODE = "grasp_controller"
-# node -> "module:Class" for composition in one process
-NODE_CLASSES = {
-    "stepper_driver": "prosthesis_sim.nodes.stepper_driver:StepperDriverNode",
-    "brake": "prosthesis_sim.nodes.brake:BrakeNode",
-    "phalanx_dynamics": "prosthesis_sim.nodes.phalanx_dynamics:PhalanxDynamicsNode",
-    "force_sensor": "prosthesis_sim.nodes.force_sensor:ForceSensorNode",
-    "grasp_controller": "prosthesis_control.nodes.grasp_controller:GraspControllerNode",
-    "sim_clock": "prosthesis_stack.nodes.sim_clock:SimClock",
-    "bag_recorder": "prosthesis_stack.nodes.bag_recorder:BagRecorder",
-}
+#: the plant nodes and the controller of a finger, from the registry (launch files import these)
+PLANT_NODES = registry.names("plant")
+CONTROLLER_NODE = registry.controller_node()
+#: the shipped presets every node of a bring-up gets, in order (launch files import these)
+DEFAULT_FILES = registry.default_files()
+
+
+# The graph's processes announce a DDS participant lease of an hour (Fast DDS, the Jazzy default RMW, would drop a
+# participant silent for 20 s): a stopped or starved process is slow, not dead, and when it runs again the others
+# still hold its endpoints and the messages in flight. Death is the supervisor's to tell (or a clean exit's).
+# A user's own profile file (either variable set) wins.
+FASTDDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="prosthesis_graph" is_default_profile="true">
+    <rtps><builtin><discovery_config><leaseDuration><sec>3600</sec></leaseDuration></discovery_config></builtin></rtps>
+  </participant>
+</profiles>
+"""
 
 
 @dataclass
@@ -58,18 +67,27 @@ class GraphSpec:
     log_dir: str | None = None
 
     def namespaces(self) -> list[str]:
+        """The finger namespaces: ``/finger``, or ``/finger1`` ... ``/fingerN`` for a hand."""
         ns = "/" + self.namespace.strip("/")
         return [ns] if self.fingers == 1 else [f"{ns}{i}" for i in range(1, self.fingers + 1)]
 
+    def finger_roles(self) -> tuple[str, ...]:
+        """The registry roles started in every finger namespace."""
+        return registry.FINGER_ROLES if self.controller else ("plant",)
+
     def finger_nodes(self) -> list[str]:
-        return [*PLANT_NODES, CONTROLLER_NODE] if self.controller else list(PLANT_NODES)
+        """The nodes started in every finger namespace."""
+        return list(registry.names(*self.finger_roles()))
 
     def participants(self) -> list[str]:
+        """Fully qualified names of the lockstep participants sim_clock waits for."""
         return [f"{ns}/{n}" for ns in self.namespaces() for n in self.finger_nodes()] + self.extra_participants
 
 
 @dataclass(frozen=True)
 class NodeLaunch:
+    """One node to start: its name, namespace, full parameter set and the shared (``/**``) names among them."""
+
     name: str
     namespace: str
     params: dict[str, Any]
@@ -78,7 +96,7 @@ class NodeLaunch:
 
 def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
     """Every node of the graph with its full parameter set (presets, user files, graph wiring, overrides)."""
-    merged = config.merge([*config.default_files(), *spec.params_files])
+    merged = config.merge([*registry.preset_paths(), *spec.params_files])
     shared = frozenset(merged.get(config.WILDCARD, {}))
     launches: list[NodeLaunch] = []
     wiring: dict[str, Any] = {"mode": spec.mode}
@@ -87,50 +105,49 @@ def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
     for ns in spec.namespaces():
         for name in spec.finger_nodes():
             params = {**config.node_params(merged, name), **wiring, **spec.overrides.get(name, {})}
-            if name == "stepper_driver":
-                params.setdefault("wait_for_command", spec.controller and spec.mode == "lockstep")
+            if registry.executable(name).waits_for_controller:  # a participant replacing grasp_controller
+                commanded = spec.controller or bool(spec.extra_participants)
+                params.setdefault("wait_for_command", commanded and spec.mode == "lockstep")
             launches.append(NodeLaunch(name, ns, params, shared))
     if spec.mode == "lockstep":
+        (clock_node,) = registry.names("clock")
         clock = {"step": spec.step, "real_time_factor": spec.real_time_factor, "end_time": spec.end_time,
-                 "participants": spec.participants(), "use_sim_time": False, **spec.overrides.get("sim_clock", {})}
-        launches.append(NodeLaunch("sim_clock", "/", clock))
+                 "participants": spec.participants(), "use_sim_time": False, **spec.overrides.get(clock_node, {})}
+        launches.append(NodeLaunch(clock_node, "/", clock))
     if spec.record:
-        # lockstep: the recorder is a participant that acknowledges t_0 only once it receives every per-step
-        # topic, so sim_clock steps only when the whole run will be recorded (bag_recorder module docstring)
-        from prosthesis_stack.bags.topics import CONTROLLER_STEP_TOPICS, PLANT_STEP_TOPICS
-
-        lockstep = spec.mode == "lockstep"
-        step_topics = [*PLANT_STEP_TOPICS, *(CONTROLLER_STEP_TOPICS if spec.controller else ())]
-        rec = {"output": spec.record, "storage": spec.storage, "namespaces": spec.namespaces(),
-               "use_sim_time": lockstep, "lockstep": lockstep, "step_topics": step_topics,
-               **spec.overrides.get("bag_recorder", {})}
-        launches.insert(0, NodeLaunch("bag_recorder", "/", rec))
-        for launch in launches:
-            if lockstep and launch.name == "sim_clock" and rec["lockstep"]:
-                launch.params["participants"] = [*launch.params["participants"], "/bag_recorder"]
+        launches.insert(0, _recorder_launch(spec, launches))
     return launches
 
 
-def validate_launches(launches: Sequence[NodeLaunch]) -> None:
-    """Build every node's core parameter dataclasses now, so a bad value fails before any process starts, and
-    check that the nodes of a finger agree on the shared (``/**``) parameters they both declare."""
-    from prosthesis_base.errors import ParameterError
-    from prosthesis_stack.node_params import check_node_params, declared_params
+def _recorder_launch(spec: GraphSpec, launches: list[NodeLaunch]) -> NodeLaunch:
+    """The recorder: in lockstep a participant that acknowledges t_0 only once it receives every per-step topic,
+    so sim_clock steps only when the whole run will be recorded (bag_recorder module docstring)."""
+    (name,) = registry.names("recorder")
+    lockstep = spec.mode == "lockstep"
+    rec = {"output": spec.record, "storage": spec.storage, "namespaces": spec.namespaces(),
+           "use_sim_time": lockstep, "lockstep": lockstep,
+           "step_topics": list(registry.step_topics(*spec.finger_roles())), **spec.overrides.get(name, {})}
+    if lockstep and rec["lockstep"]:
+        for launch in launches:
+            if registry.executable(launch.name).role == "clock":
+                launch.params["participants"] = [*launch.params["participants"], f"/{name}"]
+    return NodeLaunch(name, "/", rec)
 
-    seen: dict[tuple[str, str], tuple[str, Any]] = {}
+
+def validate_launches(launches: Sequence[NodeLaunch]) -> None:
+    """Build every node's parameter dataclasses now, so a bad value fails before any process starts, and check
+    that the nodes of a finger agree on the shared (``/**``) parameters they both declare."""
+    fingers: dict[str, list[NodeLaunch]] = {}
     for launch in launches:
-        if launch.name == "bag_recorder":
-            continue
-        check_node_params(launch.name, launch.params, launch.shared)
-        for key in sorted(launch.shared & launch.params.keys() & declared_params(launch.name)):
-            value = launch.params[key]
-            first = seen.setdefault((launch.namespace, key), (launch.name, value))
-            if first[1] != value:
-                raise ParameterError(key, first[1], f"on {first[0]}, but {value} on {launch.name} in "
-                                                    f"{launch.namespace}: the nodes that share it must agree")
+        split_params(launch.name, launch.params, launch.shared)
+        if registry.executable(launch.name).role in registry.FINGER_ROLES:
+            fingers.setdefault(launch.namespace, []).append(launch)
+    for namespace, finger in fingers.items():
+        check_shared(namespace, {x.name: x.params for x in finger}, finger[0].shared)
 
 
 def write_params_file(launch: NodeLaunch, folder: Path) -> Path:
+    """The node's parameters as a params-file keyed by its fully qualified name."""
     fqn = f"{launch.namespace.rstrip('/')}/{launch.name}"
     path = folder / (fqn.strip("/").replace("/", "__") + ".yaml")
     path.write_text(yaml.safe_dump({fqn: {"ros__parameters": launch.params}}, sort_keys=True))
@@ -138,16 +155,28 @@ def write_params_file(launch: NodeLaunch, folder: Path) -> Path:
 
 
 def executable(name: str) -> list[str]:
-    """The console script next to this Python (venv bin/), or ``python -m`` as a fallback."""
+    """The executable of this install (lib/prosthesis_stack, as ``ros2 run`` finds it), the console script next
+    to this Python (venv bin/), or ``python -m`` as a fallback."""
+    installed = config.executable_dir()
+    if installed is not None and (installed / name).is_file():
+        return [str(installed / name)]
     candidate = Path(sys.executable).with_name(name)
     if candidate.exists():
         return [str(candidate)]
     found = shutil.which(name)
-    return [found] if found else [sys.executable, "-m", NODE_CLASSES[name].split(":")[0]]
+    return [found] if found else [sys.executable, "-m", registry.executable(name).module]
 
 
 def ros_args(launch: NodeLaunch, params_file: Path) -> list[str]:
+    """``--ros-args`` that put the node in its namespace with its params-file."""
     return ["--ros-args", "-r", f"__ns:={launch.namespace}", "--params-file", str(params_file)]
+
+
+def composed_plan(launches: Sequence[NodeLaunch], folder: Path) -> list[dict[str, str]]:
+    """What :mod:`prosthesis_stack.composed` starts in one process: name, namespace and params-file of each node
+    (the params-files are written into ``folder``)."""
+    return [{"name": launch.name, "namespace": launch.namespace,
+             "params_file": str(write_params_file(launch, folder))} for launch in launches]
 
 
 class Graph:
@@ -161,9 +190,14 @@ class Graph:
         self.folder = Path(self._tmp.name)
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
         self.expected_exits: set[str] = set()
+        self.restarts: dict[str, int] = {}
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env.setdefault("PYTHONUNBUFFERED", "1")
+        if not any(name in self.env for name in FASTDDS_PROFILE_VARIABLES):
+            profile = self.folder / "fastdds_profile.xml"
+            profile.write_text(FASTDDS_PROFILE)
+            self.env.update(dict.fromkeys(FASTDDS_PROFILE_VARIABLES, str(profile)))
 
     def __enter__(self) -> Graph:
         self.start()
@@ -179,25 +213,17 @@ class Graph:
         return open(Path(self.spec.log_dir) / f"{name.strip('/').replace('/', '__')}.log", "wb")
 
     def start(self) -> None:
+        """Start every node: one process each, or one composed process."""
         if self.spec.composed:
             self._start_composed()
             return
         for launch in self.launches:
-            params_file = write_params_file(launch, self.folder)
             fqn = f"{launch.namespace.rstrip('/')}/{launch.name}"
-            log = self._log(fqn)
-            self.processes[fqn] = subprocess.Popen(
-                [*executable(launch.name), *ros_args(launch, params_file)],
-                env=self.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            )
+            self.processes[fqn] = self._spawn(launch, fqn)
 
     def _start_composed(self) -> None:
-        plan = []
-        for launch in self.launches:
-            plan.append({"name": launch.name, "namespace": launch.namespace,
-                         "params_file": str(write_params_file(launch, self.folder))})
         plan_file = self.folder / "composed.json"
-        plan_file.write_text(json.dumps(plan))
+        plan_file.write_text(json.dumps(composed_plan(self.launches, self.folder)))
         self.processes["composed"] = subprocess.Popen(
             [sys.executable, "-m", "prosthesis_stack.composed", str(plan_file)],
             env=self.env, stdout=self._log("composed"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -208,13 +234,21 @@ class Graph:
         self.expected_exits.add(fqn)
         self.processes[fqn].send_signal(sig)
 
-    def restart(self, fqn: str) -> None:
+    def restart(self, fqn: str, changed: Mapping[str, Any] | None = None) -> None:
+        """Start the node again with its parameters: those it was launched with, updated by ``changed`` (the
+        values it accepted at run time). Its log goes to ``<node>_restart<n>.log``."""
         launch = next(x for x in self.launches if f"{x.namespace.rstrip('/')}/{x.name}" == fqn)
-        params_file = write_params_file(launch, self.folder)
+        if changed:
+            launch = replace(launch, params={**launch.params, **changed})
         self.expected_exits.discard(fqn)
-        self.processes[fqn] = subprocess.Popen(
+        self.restarts[fqn] = self.restarts.get(fqn, 0) + 1
+        self.processes[fqn] = self._spawn(launch, f"{fqn}_restart{self.restarts[fqn]}")
+
+    def _spawn(self, launch: NodeLaunch, log_name: str) -> subprocess.Popen[bytes]:
+        params_file = write_params_file(launch, self.folder)
+        return subprocess.Popen(
             [*executable(launch.name), *ros_args(launch, params_file)],
-            env=self.env, stdout=self._log(fqn + "_restart"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=self.env, stdout=self._log(log_name), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         )
 
     def failed(self) -> dict[str, int]:

@@ -18,6 +18,12 @@ results and from series read back from a bag. Definitions (SI units; NaN for wha
 - ``max_force``: over the whole run;
 - ``release_time``: from the first ``RELEASING`` sample (after the hold, if any) to the first ``OPEN`` after it;
 - ``final_state``: the last state.
+
+:func:`hold_metrics` covers the whole hold on the brake, re-squeezes included (a creeping object, issue 18):
+from the first ``HOLDING`` sample to the first ``RELEASING`` or ``FAULT`` after it (or the end of the run). It
+counts the ``HOLDING`` -> ``SQUEEZING`` re-squeezes, the time the motor was enabled and the electrical energy the
+driver drew (from the cumulative ``electrical_energy`` series; the brake coil is not modelled), per minute of hold,
+and the force at the end of the hold relative to the target.
 """
 
 from __future__ import annotations
@@ -176,6 +182,59 @@ def grasp_metrics(
         release_time=release,
         final_state=str(st[-1]),
     )
+
+
+@dataclass(frozen=True)
+class HoldMetrics:
+    """The hold on the brake with its re-squeezes; NaN / 0 when there was no hold."""
+
+    hold_time: float  #: [s] from the first HOLDING sample to the end of the hold
+    resqueezes: int  #: HOLDING -> SQUEEZING transitions during the hold
+    motor_on_time: float  #: [s] with the motor enabled during the hold
+    motor_on_outside_squeezes: float  #: [s] motor enabled while not SQUEEZING (should be 0)
+    motor_energy: float  #: [J] electrical energy into the motor during the hold
+    energy_per_minute: float  #: [J/min] motor_energy per minute of hold
+    final_force_fraction: float  #: force at the end of the hold / the target
+
+
+def hold_metrics(
+    time: Sequence[float] | FloatArray,
+    contact_force: Sequence[float] | FloatArray,
+    states: Sequence[str],
+    target: float,
+    motor_enabled: Sequence[float] | FloatArray,
+    electrical_energy: Sequence[float] | FloatArray,
+) -> HoldMetrics:
+    """The hold figures of one run (module docstring); ``electrical_energy`` [J]: cumulative, per sample."""
+    t = np.asarray(time, dtype=float)
+    st = np.asarray([str(s) for s in states])
+    i0 = _first(st == "HOLDING")
+    if i0 is None:
+        return HoldMetrics(NAN, 0, NAN, NAN, NAN, NAN, NAN)
+    i_end = _first((st == "RELEASING") | (st == "FAULT"), i0)
+    i1 = len(t) - 1 if i_end is None else i_end - 1
+    span = slice(i0, i1 + 1)
+    ts, ss = t[span], st[span]
+    on = np.asarray(motor_enabled, dtype=float)[span] > 0.5
+    dt = np.diff(ts)
+    on_time = float(np.sum(dt[on[:-1]]))
+    outside = float(np.sum(dt[(on & (ss != "SQUEEZING"))[:-1]]))
+    drawn = np.asarray(electrical_energy, dtype=float)
+    energy = float(drawn[i1] - drawn[i0])
+    duration = float(ts[-1] - ts[0])
+    resqueezes = int(np.sum((ss[1:] == "SQUEEZING") & (ss[:-1] == "HOLDING")))
+    final = float(np.asarray(contact_force, dtype=float)[i1]) / target if target > 0 else NAN
+    per_minute = energy / (duration / 60.0) if duration > 0 else NAN
+    return HoldMetrics(duration, resqueezes, on_time, outside, energy, per_minute, final)
+
+
+def hold_summary(m: HoldMetrics) -> str:
+    """One line: hold time, re-squeezes, motor-on time and energy per minute of hold."""
+    if not math.isfinite(m.hold_time):
+        return "hold: none"
+    return (f"hold {m.hold_time:.2f} s: {m.resqueezes} re-squeezes, motor on {m.motor_on_time:.3f} s, "
+            f"motor energy {m.motor_energy:.2f} J = {m.energy_per_minute:.1f} J per minute of hold, "
+            f"final force {100 * m.final_force_fraction:.1f} % of target")
 
 
 def summary_table(metrics: GraspMetrics) -> str:

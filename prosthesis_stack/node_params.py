@@ -1,55 +1,50 @@
-"""Which parameter dataclasses each executable of the graph declares, and checks over a whole graph's values.
+"""A graph's parameter values checked against what its nodes declare (the registry's parameter classes).
 
-No rclpy here: the bring-up checks a whole graph's parameters with this before any process starts.
+No rclpy here: the bring-up checks every node's values with this before any process starts, and the in-process
+reference builds its configuration through the same checks, so both refuse the same values.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from typing import Any
 
-from prosthesis_base import shell_params
-from prosthesis_base.params import param, positive, require, validate
-from prosthesis_control.node_params import CONTROLLER_NODE_PARAMS
-from prosthesis_sim.node_params import PLANT_NODE_PARAMS
-
-
-@dataclass(frozen=True)
-class ClockParams:
-    step: float = positive(1e-3, "lockstep macro step", "s", 1.0)
-    real_time_factor: float = param(0.0, "simulated seconds per wall second (0 = as fast as possible)", "", 0.0, 1e3)
-    participants: tuple[str, ...] = param((), "fully qualified names of the nodes to wait for each step")
-    participant_timeout: float = positive(
-        20.0, "wall time after which a silent participant is dropped (keep above the nodes' input_timeout)", "s",
-        600.0)
-    startup_timeout: float = positive(60.0, "wall time to wait for every participant at start-up", "s", 3600.0)
-    start_time: float = param(0.0, "simulation time of the first step", "s", 0.0, 1e6)
-    end_time: float = param(0.0, "stop advancing at this simulation time (0 = never)", "s", 0.0, 1e6)
-
-    def __post_init__(self) -> None:
-        validate(self)
-        require(self.end_time == 0.0 or self.end_time > self.start_time, "end_time", self.end_time,
-                f"must be 0 or later than start_time = {self.start_time} s", "s")
-
-
-NODE_PARAMS: dict[str, tuple[type[Any], ...]] = {
-    **PLANT_NODE_PARAMS,
-    **CONTROLLER_NODE_PARAMS,
-    "sim_clock": (ClockParams,),
-}
+from prosthesis_base.errors import ParameterError
+from prosthesis_base.params import from_mapping
+from prosthesis_base.shell_params import ROS_RESERVED
+from prosthesis_stack import registry
 
 
 def declared_params(node: str) -> frozenset[str]:
     """The parameter names ``node`` declares (its dataclasses' fields; ROS's own aside)."""
-    return frozenset(f.name for cls in NODE_PARAMS.get(node, ()) for f in fields(cls))
+    return frozenset(f.name for cls in registry.param_classes(node) for f in fields(cls))
 
 
 def split_params(node: str, values: Mapping[str, Any], shared: Iterable[str] = ()) -> dict[type[Any], Any]:
-    """Each dataclass of ``node`` built from a flat parameter mapping (see :func:`shell_params.split_params`)."""
-    return shell_params.split_params(node, NODE_PARAMS.get(node, ()), values, shared)
+    """Each parameter dataclass of ``node`` built from its flat parameter mapping; raises ParameterError.
+
+    Unknown names are an error (a typo must not pass silently), except ``shared`` ones: parameters of the
+    params-file's ``/**`` section, which every node receives and uses only if it declares them. A node whose
+    registry entry names no parameter classes is not checked.
+    """
+    classes = registry.param_classes(node)
+    known = {f.name: cls for cls in classes for f in fields(cls)}
+    ignored = ROS_RESERVED | set(shared)
+    for name, value in values.items():
+        if name not in known and name not in ignored and classes:
+            raise ParameterError(name, value, f"is not a parameter of {node}")
+    return {cls: from_mapping(cls, {k: v for k, v in values.items() if known.get(k) is cls}) for cls in classes}
 
 
-def check_node_params(node: str, values: Mapping[str, Any], shared: Iterable[str] = ()) -> None:
-    """Raise :class:`ParameterError` (naming the parameter) if ``node`` would refuse ``values``."""
-    split_params(node, values, shared)
+def check_shared(namespace: str, values: Mapping[str, Mapping[str, Any]], shared: Iterable[str]) -> None:
+    """The nodes of one finger (``values``: node -> parameters) agree on every shared (``/**``) parameter that
+    two of them declare; ParameterError names the parameter and both nodes otherwise."""
+    seen: dict[str, tuple[str, Any]] = {}
+    wildcard = set(shared)
+    for node, params in values.items():
+        for key in sorted(wildcard & params.keys() & declared_params(node)):
+            first = seen.setdefault(key, (node, params[key]))
+            if first[1] != params[key]:
+                raise ParameterError(key, first[1], f"on {first[0]}, but {params[key]} on {node} in {namespace}: "
+                                                    "the nodes that share it must agree")

@@ -1,4 +1,4 @@
-"""The in-process reference: plant + sensor + the same grasp controller, integrated in one process.
+"""The in-process reference: plant + sensor + the same controller, integrated in one process.
 
 The discrete signal chain is exactly the node graph's (docs/architecture.md): at every macro step each component
 reads what the others published at the end of the previous step, so the controller sees the sensor one step late,
@@ -19,11 +19,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from prosthesis_control.grasp import GraspCommand, GraspController, GraspInputs, initial_grasp_inputs
+from prosthesis_control.controller import SensorFullScale, make_controller, saturated
+from prosthesis_control.grasp import GraspCommand, GraspInputs, initial_grasp_inputs
 from prosthesis_sim.models.brake import Brake, BrakeState
 from prosthesis_sim.models.finger import FingerSide, FingerState
 from prosthesis_sim.models.sensor import ForceSensor, SensorReading
-from prosthesis_sim.models.stepper import MotorState, StepperDrive
+from prosthesis_sim.models.stepper import EnergyLedger, MotorState, StepperDrive
 from prosthesis_sim.plant import rod_drive
 from prosthesis_stack.system import SystemConfig
 
@@ -45,7 +46,7 @@ class Scenario:
 
 SCENARIOS: dict[str, Scenario] = {
     "grasp_hold_release": Scenario(),
-    "hold_10s": Scenario(duration=11.6, commands=((0.05, 20.0), (10.8, 0.0)), name="hold_10s"),
+    "hold_10s": Scenario(duration=12.2, commands=((0.05, 20.0), (11.2, 0.0)), name="hold_10s"),
     "max_grip": Scenario(duration=2.0, commands=((0.05, 70.0),), name="max_grip"),
 }
 
@@ -71,6 +72,8 @@ COLUMNS: dict[str, str] = {
     "motor_target": "rad",
     "motor_enabled": "1",
     "brake_engaged": "1",
+    "electrical_energy": "J",
+    "copper_heat": "J",
 }
 
 
@@ -90,6 +93,7 @@ class SimResult:
 
     @property
     def time(self) -> FloatArray:
+        """The time column [s]."""
         return self.columns["time"]
 
 
@@ -103,6 +107,8 @@ class _Signals:
     sensor: SensorReading
     command: GraspCommand
     stamp_ns: int
+    energy: EnergyLedger
+    """The motor's energy ledger since t = 0 (not a topic: the reference's own bookkeeping)."""
 
 
 class _Recorder:
@@ -117,7 +123,7 @@ class _Recorder:
         values = (s.stamp_ns / NS_PER_S, m.theta, m.omega, m.torque, m.i_a, m.i_b, m.v_a, m.v_b,
                   float(m.lost_steps), f.motor_load_torque, s.brake.holding_torque, f.rod_force, f.normal_force,
                   f.tangential_force, s.sensor.force, c.force_target, c.motor_target, float(c.motor_enabled),
-                  float(c.brake_engaged))
+                  float(c.brake_engaged), s.energy.electrical_in, s.energy.copper)
         for name, value in zip(COLUMNS, values, strict=True):
             self.rows[name].append(value)
         self.q.append(f.positions)
@@ -142,16 +148,19 @@ class Simulation:
         self.brake = Brake(cfg.brake, engaged=True)
         self.finger = FingerSide(cfg.finger, cfg.obj)
         self.sensor = ForceSensor(cfg.sensor)
-        self.controller = GraspController(cfg.grasp)
+        self.controller = make_controller(cfg.controller, cfg.grasp)
+        self._full_scale = SensorFullScale(cfg.sensor.range_max)
         self._exchanges = max(1, round(cfg.step / cfg.finger.substep))
         first = self.sensor.sample(0.0, 0.0)
         self.signals = _Signals(self.drive.state, self.brake.state, self.finger.state, first,
-                                self.controller.step(initial_grasp_inputs(0.0)), 0)
+                                self.controller.step(initial_grasp_inputs(0.0)), 0, self.drive.energy)
 
     def set_target(self, force: float) -> None:
+        """``grasp/command``: the controller takes the new force target [N] at the next step."""
         self.controller.set_target(force)
 
     def step(self) -> _Signals:
+        """Advance every component one macro step (the lockstep table in docs/architecture.md)."""
         prev = self.signals
         t_from, t_to = prev.stamp_ns, prev.stamp_ns + self.step_ns
         dt = (t_to - t_from) / NS_PER_S
@@ -160,16 +169,15 @@ class Simulation:
         motor, finger = self._advance_rod_coupled(prev, dt)
         brake = self.brake.advance(dt)
         reading = self.sensor.sample(t_to / NS_PER_S, prev.finger.normal_force)
-        self.signals = _Signals(motor, brake, finger, reading, command, t_to)
+        self.signals = _Signals(motor, brake, finger, reading, command, t_to, self.drive.energy)
         return self.signals
 
-    @staticmethod
-    def _controller_inputs(prev: _Signals, t_to: int) -> GraspInputs:
+    def _controller_inputs(self, prev: _Signals, t_to: int) -> GraspInputs:
         return GraspInputs(
             time=t_to / NS_PER_S,
             force=prev.sensor.force,
             force_stamp=prev.stamp_ns / NS_PER_S,
-            force_saturated=False,
+            force_saturated=saturated(prev.sensor.force, self._full_scale),
             motor_angle=prev.motor.theta,
             motor_velocity=prev.motor.omega,
             brake_torque=prev.brake.holding_torque,

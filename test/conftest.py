@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import gc
 import os
 import subprocess
@@ -14,8 +13,7 @@ from typing import Any
 
 import pytest
 
-LOCK_DIR = Path(os.environ.get("TMPDIR", "/tmp")) / "prosthesis_stack_domains"
-DOMAINS = range(120, 231)  # outside the 1..100 that ../shared/ros-env.sh gives interactive shells
+from prosthesis_base import domains
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
 
@@ -28,28 +26,18 @@ def release_ros_entities() -> None:
 
 @contextmanager
 def claimed_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other test (in this or another pytest process) is using; set in os.environ.
-
-    Domains are claimed with a file lock held while the context lasts, so parallel runs never hear each other.
-    """
-    LOCK_DIR.mkdir(parents=True, exist_ok=True)
-    for domain in DOMAINS:
-        handle = open(LOCK_DIR / f"{domain}.lock", "w")  # noqa: SIM115 - held open for the lock
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        try:
-            yield domain
-        finally:
-            release_ros_entities()
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    pytest.fail(f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}")
+    """A ROS_DOMAIN_ID no other test or bench run (in any process) is using; set in os.environ while it lasts
+    (the file-locked allocator of :mod:`prosthesis_base.domains`)."""
+    try:
+        with domains.claimed_domain() as domain:
+            monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+            monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            try:
+                yield domain
+            finally:
+                release_ros_entities()
+    except domains.NoFreeDomainError as exc:
+        pytest.fail(str(exc))
 
 
 @pytest.fixture
@@ -119,3 +107,14 @@ def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
+
+
+ROS_FIXTURES = frozenset({"ros_domain", "module_ros_domain", "context"})
+
+
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """A test that claims a ROS domain starts nodes: it must say so with ``@pytest.mark.graph`` (``-m "not graph"``
+    then runs the ROS-free suite)."""
+    uses_ros = ROS_FIXTURES & set(getattr(item, "fixturenames", ()))
+    if uses_ros and item.get_closest_marker("graph") is None:
+        pytest.fail(f"{item.nodeid} uses {', '.join(sorted(uses_ros))}: mark it @pytest.mark.graph", pytrace=False)

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from conftest import stop_process, wait_for
@@ -215,6 +216,7 @@ class Clock:
         return self.t - MS, self.t
 
 
+@pytest.mark.graph
 def test_stepper_driver_survives_random_inputs(ros_domain: int) -> None:
     with in_process(StepperDriverNode) as node:
         clock = Clock()
@@ -242,6 +244,7 @@ def test_stepper_driver_survives_random_inputs(ros_domain: int) -> None:
         assert not failed()
 
 
+@pytest.mark.graph
 def test_phalanx_dynamics_survives_random_inputs(ros_domain: int) -> None:
     with in_process(PhalanxDynamicsNode) as node:
         clock = Clock()
@@ -260,6 +263,7 @@ def test_phalanx_dynamics_survives_random_inputs(ros_domain: int) -> None:
         assert_reported(node, node.motor.rejected)
 
 
+@pytest.mark.graph
 def test_force_sensor_survives_random_inputs(ros_domain: int) -> None:
     with in_process(ForceSensorNode) as node:
         clock = Clock()
@@ -278,6 +282,7 @@ def test_force_sensor_survives_random_inputs(ros_domain: int) -> None:
         assert_reported(node, node.contact.rejected)
 
 
+@pytest.mark.graph
 def test_brake_survives_random_commands(ros_domain: int) -> None:
     with in_process(BrakeNode) as node:
         clock = Clock()
@@ -294,6 +299,7 @@ def test_brake_survives_random_commands(ros_domain: int) -> None:
         run()
 
 
+@pytest.mark.graph
 def test_grasp_controller_survives_random_inputs(ros_domain: int) -> None:
     drv = ["commanded", "load_angle", "lost_steps"]
     with in_process(GraspControllerNode) as node:
@@ -328,6 +334,7 @@ def test_grasp_controller_survives_random_inputs(ros_domain: int) -> None:
         assert_reported(node, node.target.rejected + node.controller.diagnostics.rejected_targets, "rejected_targets")
 
 
+@pytest.mark.graph
 def test_sim_clock_survives_random_done_messages(ros_domain: int) -> None:
     with in_process(SimClock, participants=["/finger/a", "/finger/b"]) as node:
         @PROPERTY
@@ -341,6 +348,7 @@ def test_sim_clock_survives_random_done_messages(ros_domain: int) -> None:
         run()
 
 
+@pytest.mark.graph
 def test_grasp_command_targets_clamped_rejected_and_counted(ros_domain: int) -> None:
     """-5 N → 0 (release, clamped), 1e9 N → max_grip_force (clamped), NaN/inf → rejected; all counted."""
     with in_process(GraspControllerNode) as node:
@@ -400,6 +408,7 @@ def test_plant_never_squeezes_above_max_grip_force() -> None:
     assert result.columns["force_target"].max() <= cfg.grasp.max_grip_force
 
 
+@pytest.mark.graph
 def test_realtime_stepper_process_rejects_nan_and_limits_speed(ros_domain: int, tmp_path: Path) -> None:
     """A real stepper_driver process (realtime mode): NaN targets are rejected, a 1e6 rad/s speed limit is clamped
     to max_speed, motor/joint_states stays finite and /diagnostics reports the rejections (WARN)."""

@@ -41,6 +41,8 @@ STARTUP_CASES: list[tuple[str, list[str], str, str, str]] = [
     ("force_sensor", ["range_min:=200.0"], "range_min", "200.0", "smaller than range_max"),
     ("grasp_controller", ["contact_threshold:=-1.0"], "contact_threshold", "-1.0", "(0, inf)"),
     ("grasp_controller", ["max_grip_force:=0.5"], "max_grip_force", "0.5", "contact_threshold"),
+    ("grasp_controller", ["controller:=brake_only"], "controller", "brake_only", "one of grasp, motor_hold"),
+    ("grasp_controller", ["range_max:=-5.0"], "range_max", "-5.0", "(0, inf)"),
     ("sim_clock", ["step:=-0.001"], "step", "-0.001", "(0, 1]"),
     ("bag_recorder", ["queue_depth:=abc"], "queue_depth", "abc", "INTEGER"),
     ("bag_recorder", ["flush_interval:=0.0"], "flush_interval", "0.0", "(0, 3600]"),
@@ -48,6 +50,7 @@ STARTUP_CASES: list[tuple[str, list[str], str, str, str]] = [
 ]
 
 
+@pytest.mark.graph
 def test_every_executable_refuses_impossible_values_at_startup(ros_domain: int) -> None:
     """All cases start in parallel (each is a Python start-up of ~1-2 s)."""
     procs = []
@@ -110,6 +113,7 @@ RUNTIME_CASES: list[tuple[type[Node], dict[str, Any], tuple[str, Any], Any]] = [
 ]
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize(("cls", "bad", "good", "read"), RUNTIME_CASES,
                          ids=[f"{c.__name__}-{next(iter(b))}" for c, b, _, _ in RUNTIME_CASES])
 def test_runtime_set_parameters(ros_domain: int, cls: type[Node], bad: dict[str, Any], good: tuple[str, Any],
@@ -126,9 +130,13 @@ def test_runtime_set_parameters(ros_domain: int, cls: type[Node], bad: dict[str,
         assert results[0].successful, results[0].reason
         assert node.get_parameter(key).value == value
         if read is not None:
+            changes = getattr(node, "changes", None)
+            if changes is not None:  # a plant or controller node hands it to its core at the next step's start
+                changes.apply_due(node.get_clock().now().nanoseconds)
             assert read(node) == value, "accepted value did not reach the physics core"
 
 
+@pytest.mark.graph
 def test_runtime_set_parameters_over_the_wire(ros_domain: int) -> None:
     """A real brake process started with a valid -p value runs; its SetParameters service refuses r_int >= r_out
     with the reason and accepts a valid engage_time; SIGTERM ends it with exit code 0."""
@@ -174,24 +182,26 @@ def test_bringup_refuses_nodes_that_disagree_on_a_shared_parameter() -> None:
 
     validate_launches(node_launches(GraphSpec(overrides={n: {"gear_ratio": 30.0}
                                                          for n in ("stepper_driver", "phalanx_dynamics")})))
-    with pytest.raises(ParameterError, match=r"^gear_ratio = 30.0: on stepper_driver, but 50.0 on phalanx_dynamics "
+    with pytest.raises(ParameterError, match=r"^gear_ratio = 30.0: on stepper_driver, but 70.0 on phalanx_dynamics "
                                              r"in /finger: the nodes that share it must agree"):
         validate_launches(node_launches(GraphSpec(overrides={"stepper_driver": {"gear_ratio": 30.0}})))
 
 
+@pytest.mark.graph
 def test_the_presets_reach_nodes_in_a_namespace(ros_domain: int) -> None:
     """`--params-file config/...yaml` on a node under /finger (as `ros2 run ... -r __ns:=/finger` or the launch
     file start it) gets the preset's values, not the class defaults: the sections match any namespace."""
-    from prosthesis_base.config import config_dir, default_files, merge, node_params
+    from prosthesis_base.config import config_dir, merge, node_params
+    from prosthesis_stack.registry import preset_paths
 
-    args = ["--ros-args", *[x for f in default_files() for x in ("--params-file", str(f))]]
+    args = ["--ros-args", *[x for f in preset_paths() for x in ("--params-file", str(f))]]
     context = Context()
     rclpy.init(context=context)
     try:
         for cls in (StepperDriverNode, BrakeNode, PhalanxDynamicsNode, ForceSensorNode, GraspControllerNode):
             node: Any = cls(namespace="/finger", context=context, cli_args=args)  # type: ignore[call-arg]
             name = node.get_name()
-            preset = node_params(merge(default_files()), name)
+            preset = node_params(merge(preset_paths()), name)
             got = {k: node.get_parameter(k).value for k in preset if node.has_parameter(k)}
             assert got == {k: v for k, v in preset.items() if k in got}, f"{name}: presets not applied"
             assert len(got) >= 3, f"{name} declares the preset's parameters"

@@ -1,4 +1,4 @@
-"""Recorder and player on a live ROS 2 graph (loopback only, ROS domains 61-65 of their own)."""
+"""Recorder and player on a live ROS 2 graph (loopback only, each test on a ROS domain of its own)."""
 
 from __future__ import annotations
 
@@ -30,11 +30,13 @@ from rclpy.utilities import try_shutdown  # noqa: E402
 sys.path.insert(0, str(Path(__file__).parent))
 from test_bags import contract_messages  # noqa: E402
 
+from prosthesis_base.ros.runtime import spin  # noqa: E402
 from prosthesis_stack.bags.reader import open_bag  # noqa: E402
 from prosthesis_stack.bags.repair import repair_bag  # noqa: E402
 from prosthesis_stack.bags.topics import resolve_name  # noqa: E402
 from prosthesis_stack.bags.writer import BagWriter, make_qos  # noqa: E402
-from prosthesis_stack.nodes.bag_recorder import BagRecorder, StopFlag, import_message_class, spin_until  # noqa: E402
+from prosthesis_stack.nodes.bag_recorder import BagRecorder  # noqa: E402
+from prosthesis_stack.nodes.bag_ros import import_message_class  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = str(ROOT / ".venv" / "bin" / "python")
@@ -62,13 +64,12 @@ def wait_for(condition: Callable[[], bool], timeout: float, spin: Callable[[], N
 
 
 @pytest.fixture
-def ros(request: pytest.FixtureRequest) -> Iterator[tuple[Context, int]]:
-    """A fresh rclpy context on the test's own domain (61 + index)."""
-    domain = {"mcap": 61, "sqlite": 62, "kill": 63, "replay": 64, "pause": 65}[request.param]
+def ros(ros_domain: int) -> Iterator[tuple[Context, int]]:
+    """A fresh rclpy context on the test's own domain (the locked allocator of conftest.py)."""
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
+    rclpy.init(context=ctx, domain_id=ros_domain)
     try:
-        yield ctx, domain
+        yield ctx, ros_domain
     finally:
         try_shutdown(context=ctx)
 
@@ -165,7 +166,6 @@ class DiagnosticsWatch:
         return len(w) >= 2 and w[-1] >= expected and w[-1] - w[-2] <= 1
 
 
-@pytest.mark.parametrize("ros", ["mcap"], indirect=True)
 def test_recorder_subprocess_captures_every_message_at_1khz_into_mcap(
     ros: tuple[Context, int], tmp_path: Path
 ) -> None:
@@ -205,7 +205,6 @@ def test_recorder_subprocess_captures_every_message_at_1khz_into_mcap(
     assert info.returncode == 0 and "/finger/motor/phases" in info.stdout and "count     1500" in info.stdout
 
 
-@pytest.mark.parametrize("ros", ["sqlite"], indirect=True)
 def test_in_process_recorder_writes_sqlite3_with_counts_and_offered_qos(
     ros: tuple[Context, int], tmp_path: Path
 ) -> None:
@@ -215,17 +214,17 @@ def test_in_process_recorder_writes_sqlite3_with_counts_and_offered_qos(
     bag = tmp_path / "live_sqlite"
     recorder = BagRecorder(output=str(bag), storage="sqlite3", namespace=NS, context=ctx)
     pub = ContractPublisher(ctx)
-    flag = StopFlag()
+    flag = threading.Event()
     executor = EventsExecutor(context=ctx)
     executor.add_node(recorder)
-    spinner = threading.Thread(target=spin_until, args=(executor, flag, ctx.ok), daemon=True)
+    spinner = threading.Thread(target=spin, args=(executor, flag), daemon=True)
     spinner.start()
     try:
         assert wait_for(pub.matched, 30.0)
         pub.publish_for(1.0)
         assert wait_for(lambda: recorder.writer.message_count >= pub.total, 20.0)
     finally:
-        flag()
+        flag.set()
         spinner.join(timeout=5)
         recorder.close()
         executor.shutdown()
@@ -241,7 +240,6 @@ def test_in_process_recorder_writes_sqlite3_with_counts_and_offered_qos(
     assert js.offered_qos and js.offered_qos[0].reliability.name == "RELIABLE", "offered QoS is in the bag"
 
 
-@pytest.mark.parametrize("ros", ["kill"], indirect=True)
 def test_sigkill_of_the_recorder_loses_at_most_the_last_second_after_repair(
     ros: tuple[Context, int], tmp_path: Path
 ) -> None:
@@ -283,7 +281,6 @@ def make_replay_bag(path: Path, rate_hz: float = 100.0, n: int = 100) -> int:
     return n
 
 
-@pytest.mark.parametrize("ros", ["replay"], indirect=True)
 def test_replay_at_rate_2_halves_the_recorded_intervals_and_drives_clock(
     ros: tuple[Context, int], tmp_path: Path
 ) -> None:
@@ -336,7 +333,6 @@ def test_replay_at_rate_2_halves_the_recorded_intervals_and_drives_clock(
     assert clocks and min(clocks) >= 5 * 10**9 and max(clocks) <= 5 * 10**9 + n * 10**7, "/clock follows the bag"
 
 
-@pytest.mark.parametrize("ros", ["pause"], indirect=True)
 def test_pause_service_freezes_bag_time_and_resume_plays_the_rest(ros: tuple[Context, int], tmp_path: Path) -> None:
     from std_srvs.srv import SetBool
 
@@ -348,11 +344,11 @@ def test_pause_service_freezes_bag_time_and_resume_plays_the_rest(ros: tuple[Con
     player = BagPlayer(bag=str(bag), rate=1.0, context=ctx)
     client_node = Node("pause_client", context=ctx)
     client = client_node.create_client(SetBool, "/bag_player/pause")
-    flag = StopFlag()
+    flag = threading.Event()
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(player)
     executor.add_node(client_node)
-    spinner = threading.Thread(target=spin_until, args=(executor, flag, ctx.ok), daemon=True)
+    spinner = threading.Thread(target=spin, args=(executor, flag), daemon=True)
     spinner.start()
     stats: list[Any] = []
     playing = threading.Thread(target=lambda: stats.append(player.play()), daemon=True)
@@ -377,7 +373,7 @@ def test_pause_service_freezes_bag_time_and_resume_plays_the_rest(ros: tuple[Con
         assert not playing.is_alive()
     finally:
         player.stop()
-        flag()
+        flag.set()
         spinner.join(timeout=5)
         executor.shutdown()
         player.destroy_node()

@@ -16,12 +16,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from prosthesis_stack.bags.info import bag_summary, format_info, topic_spans
-from prosthesis_stack.bags.player import PlaybackOptions, Player, schedule
-from prosthesis_stack.bags.reader import BagError, cdr_decodes, open_bag
+from prosthesis_stack.bags.player import PlaybackOptions, Player
+from prosthesis_stack.bags.reader import BagError, cdr_decodes, open_bag, storage_files
 from prosthesis_stack.bags.repair import repair_bag
-from prosthesis_stack.bags.topics import CONTRACT_TOPICS, default_topics, msgtype_for, resolve_name
+from prosthesis_stack.bags.topics import default_topics, msgtype_for, resolve_name
 from prosthesis_stack.bags.writer import BagWriter, BagWriterError, make_qos
 from prosthesis_stack.cli.main import main as cli_main
+from prosthesis_stack.registry import topics as interface_topics
 
 ROOT = Path(__file__).resolve().parents[1]
 PYTHON = str(ROOT / ".venv" / "bin" / "python")
@@ -53,6 +54,7 @@ def contract_messages(i: int, t: float) -> dict[str, Any]:
     from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from geometry_msgs.msg import WrenchStamped
+    from rcl_interfaces.msg import ParameterEvent
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState, TimeReference
     from std_msgs.msg import Bool, Float64, String
@@ -89,6 +91,7 @@ def contract_messages(i: int, t: float) -> dict[str, Any]:
         "motor/command": joints(["motor"], [rotor + 0.1], [50.0], [0.0]),
         "motor/enable": Bool(data=True),
         "motor/phases": joints(["phase_a", "phase_b"], [ia, ib], [3.0, -3.0], [0.5, 0.4]),
+        "motor/driver": joints(["commanded", "load_angle", "lost_steps"], [rotor, 0.1, 0.0], [0.0] * 3, [0.0] * 3),
         "motor/load": wrench("motor_shaft", tz=-0.01 * grip),
         "brake/command": Bool(data=state == "HOLDING"),
         "brake/state": wrench("motor_shaft", tz=2.36 if state == "HOLDING" else 0.0),
@@ -97,8 +100,10 @@ def contract_messages(i: int, t: float) -> dict[str, Any]:
         "fingertip/wrench": wrench("fingertip_sensor", fz=grip + 0.05 * math.sin(i)),
         "grasp/command": Float64(data=target),
         "grasp/state": String(data=state),
+        "grasp/target": Float64(data=target),
         "/clock": clock,
         "/diagnostics": diag,
+        "/parameter_events": ParameterEvent(stamp=stamp, node="/finger/force_sensor"),
         "/lockstep/done": done,
     }
 
@@ -111,7 +116,7 @@ def write_synthetic_run(
 
     steps = int(rate_hz * duration)
     with BagWriter(path, storage=storage) as bag:
-        for spec in CONTRACT_TOPICS:
+        for spec in interface_topics():
             bag.add_topic(resolve_name(spec.name, NS), spec.msgtype, make_qos(depth=spec.depth))
         for i in range(steps):
             t = i / rate_hz
@@ -194,7 +199,7 @@ def test_info_lists_duration_topics_types_counts_and_rates(synthetic_bag: Path) 
     line = next(x for x in text.splitlines() if "/finger/fingertip/wrench" in x)
     assert "geometry_msgs/msg/WrenchStamped" in line and "count     1500" in line
     assert "rate     500.0 Hz" in line
-    assert "Messages:          22500" in text
+    assert f"Messages:          {1500 * len(interface_topics())}" in text  # 500 Hz for 3 s on every topic
 
 
 def test_bag_info_cli_prints_the_summary(synthetic_bag: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -251,7 +256,7 @@ def test_repair_keeps_the_intact_chunks_of_a_truncated_mcap(tmp_path: Path) -> N
         if i % 100 == 99:
             bag.flush()
     bag.close()
-    mcap = bag.storage_file
+    mcap = storage_files(bag.path)[0]
     data = mcap.read_bytes()
     (path / "metadata.yaml").unlink()
     mcap.write_bytes(data[: int(len(data) * 0.8)])  # cuts the last chunk (and the summary) short
@@ -293,8 +298,8 @@ def test_corrupt_or_missing_bag_gives_one_line_and_exit_code_2(
     assert len(err.splitlines()) == 1 and "error" in err and "Traceback" not in err, err
 
 
-def test_truncated_bag_through_the_real_entry_point_has_no_traceback(truncated_bag: Path) -> None:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID="60")
+def test_truncated_bag_through_the_real_entry_point_has_no_traceback(truncated_bag: Path, ros_domain: int) -> None:
+    env = dict(os.environ)  # loopback, and the test's own domain (conftest.py)
     proc = subprocess.run(
         [PYTHON, "-m", "prosthesis_stack.cli.main", "bag", "info", str(truncated_bag)],
         capture_output=True,
@@ -309,27 +314,6 @@ def test_truncated_bag_through_the_real_entry_point_has_no_traceback(truncated_b
 # -- player timing core ---------------------------------------------------------------------------------
 
 
-@settings(max_examples=200, deadline=None)
-@given(
-    stamps=st.lists(st.integers(min_value=0, max_value=10**12), min_size=1, max_size=60),
-    rate=st.floats(min_value=0.05, max_value=20.0),
-    offset=st.integers(min_value=0, max_value=10**11),
-)
-def test_schedule_never_waits_backwards_and_scales_recorded_intervals(
-    stamps: list[int], rate: float, offset: int
-) -> None:
-    delays = schedule(stamps, rate, offset)
-    kept = [(s, d) for s, d in zip(stamps, delays, strict=True) if d is not None]
-    assert all(s >= stamps[0] + offset for s, _ in kept), "messages before the start offset are skipped"
-    assert all(d >= 0.0 for _, d in kept)
-    assert all(b[1] >= a[1] for a, b in itertools.pairwise(kept)), "due times never go back"
-    latest = -1
-    for s, d in kept:
-        if s >= latest:  # in order: exactly the recorded offset scaled by the rate
-            assert d == pytest.approx((s - stamps[0] - offset) / 1e9 / rate, rel=1e-9, abs=1e-12)
-            latest = s
-
-
 class FakeClock:
     """A monotonic clock that only moves when the player waits (no real sleeping)."""
 
@@ -338,6 +322,37 @@ class FakeClock:
 
     def __call__(self) -> float:
         return self.now
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    stamps=st.lists(st.integers(min_value=0, max_value=10**12), min_size=1, max_size=60),
+    rate=st.floats(min_value=0.05, max_value=20.0),
+    offset=st.integers(min_value=0, max_value=10**11),
+)
+def test_playback_never_waits_backwards_and_scales_recorded_intervals(stamps: list[int], rate: float,
+                                                                      offset: int) -> None:
+    """The Player on a fake clock that moves only while it waits: emit times relative to the start."""
+    clock = FakeClock()
+    kept: list[tuple[int, float]] = []
+    player: Player[int] = Player(lambda: ((s, s) for s in stamps), lambda s, _: kept.append((s, clock.now - 100.0)),
+                                 PlaybackOptions(rate=rate, start_offset=offset / 1e9), monotonic=clock)
+
+    def advance(timeout: float | None = None) -> bool:
+        clock.now += timeout or 0.0
+        return True
+
+    player._cond.wait = advance  # type: ignore[method-assign]
+    player.run()
+    origin = stamps[0] + round(offset / 1e9 * 1e9)
+    assert [s for s, _ in kept] == [s for s in stamps if s >= origin], "messages before the start offset are skipped"
+    assert all(d >= 0.0 for _, d in kept)
+    assert all(b[1] >= a[1] for a, b in itertools.pairwise(kept)), "due times never go back"
+    latest = -1
+    for s, d in kept:
+        if s >= latest:  # in order: exactly the recorded offset scaled by the rate
+            assert d == pytest.approx((s - origin) / 1e9 / rate, rel=1e-9, abs=1e-9)
+            latest = s
 
 
 def test_player_emits_at_scaled_times_and_a_pause_shifts_the_rest(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -371,3 +371,16 @@ def test_design_brake_refuses_impossible_friction_coefficient(capsys: pytest.Cap
     design_brake.add_arguments(parser)
     assert design_brake.run(parser.parse_args(["--friction-coefficient", "-1"])) == 2
     assert "friction_coefficient = -1.0" in capsys.readouterr().err, "one line naming the parameter"
+
+
+def test_design_brake_says_table2_does_not_span_the_claimed_range(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = argparse.ArgumentParser()
+    design_brake.add_arguments(parser)
+    assert design_brake.run(parser.parse_args([])) == 0
+    out = capsys.readouterr().out
+    low, high = design_brake.table2_range(table2_rows())
+    assert (round(low, 2), round(high, 2)) == (2.27, 4.65), "Table 2 rows 4 and 3: 227.344 and 465 N m 10^-2"
+    line = next(x for x in out.splitlines() if x.startswith("Range of |M_fr|"))
+    assert "2.273 - 4.650 N·m" in line and "does NOT match the 2.0-4.5 N·m" in line, (
+        "conclusion 2's 2.0-4.5 N m is not what its own Table 2 spans")
+    assert "+13.7 %" in line and "+3.3 %" in line

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from conftest import alive, child_pids, wait_for
+from conftest import alive, child_pids, stop_process, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -25,9 +25,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from prosthesis_base.ros.runtime import make_executor
-from prosthesis_stack.graph import NODE_CLASSES, Graph, GraphSpec
+from prosthesis_stack.graph import Graph, GraphSpec
 from prosthesis_stack.graph_run import run_scenario
 from prosthesis_stack.reference import Scenario
+from prosthesis_stack.registry import names
 
 pytestmark = pytest.mark.graph
 
@@ -107,10 +108,13 @@ def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path
         executor = make_executor(ctx)
         executor.add_node(node)
         # /clock repeats t_0 while the nodes start: wait for simulation time itself to advance
-        assert wait_for(lambda: bool(times) and times[-1] >= 100_000_000, 60.0,
-                        lambda: executor.spin_once(timeout_sec=0.05)), "the bring-up steps the simulation"
+        stepping = wait_for(lambda: bool(times) and times[-1] >= 100_000_000, 60.0,
+                            lambda: executor.spin_once(timeout_sec=0.05))
     finally:
         try_shutdown(context=ctx)
+    if not stepping:  # a bring-up left running would pollute the next test on this domain
+        stop_process(proc)
+    assert stepping, "the bring-up steps the simulation"
     children = child_pids(proc.pid)
     assert len(children) >= 6, "one process per node (5 finger nodes and sim_clock)"
     proc.send_signal(signal.SIGINT)
@@ -172,13 +176,15 @@ def test_an_executable_from_the_colcon_install_publishes(colcon_install: Path, c
         proc.wait(20)
 
 
-def test_launch_file_compiles_and_names_existing_executables() -> None:
-    launch = ROOT / "launch" / "prosthesis.launch.py"
-    py_compile.compile(str(launch), doraise=True)
-    named = set(re.findall(r'"(stepper_driver|brake|phalanx_dynamics|force_sensor|grasp_controller|sim_clock)"',
-                           launch.read_text()))
-    assert named == set(NODE_CLASSES) - {"bag_recorder"}, "the launch file starts every node of the graph"
-    for name in named:
+def test_launch_files_compile_and_take_their_nodes_from_the_graph() -> None:
+    """The launch files start what `prosthesis bringup` starts (test_ros2cli.py runs them with `ros2 launch`)."""
+    files = sorted((ROOT / "launch").glob("*.launch.py"))
+    assert {f.name for f in files} >= {"prosthesis.launch.py", "hand.launch.py", "plant.launch.py", "record.launch.py"}
+    for launch in files:
+        py_compile.compile(str(launch), doraise=True)
+    assert "node_launches(spec)" in (ROOT / "launch" / "prosthesis.launch.py").read_text(), (
+        "the node list and the parameters come from prosthesis_stack.graph, not from a list of their own")
+    for name in names("plant", "controller", "clock"):
         assert (BIN / name).exists(), f"{name} is a console script of the package"
 
 

@@ -29,7 +29,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 
-from prosthesis_stack.bags.reader import BagError, open_bag
+from prosthesis_stack.bags.reader import BagError, open_bag, storage_files
 from prosthesis_stack.bags.repair import repair_bag
 from prosthesis_stack.bags.writer import BagWriter, make_qos
 
@@ -460,11 +460,11 @@ def test_bag_repair_keeps_the_chunks_before_a_damaged_record(tmp_path: Path) -> 
         bag.write(EXTRA, 2 * 10**9 + i * 10**6, serialize_message(Int32(data=i)))
     bag.close()  # chunk 2: EXTRA's schema, channel and messages
     (path / "metadata.yaml").unlink()
-    data = bytearray(bag.storage_file.read_bytes())
+    data = bytearray(storage_files(bag.path)[0].read_bytes())
     at = data.find(b"std_msgs/msg/Int32")
     assert at > 0
     data[at] = 0xFF  # not UTF-8
-    bag.storage_file.write_bytes(bytes(data))
+    storage_files(bag.path)[0].write_bytes(bytes(data))
     out = subprocess.run([PROSTHESIS, "bag", "repair", str(path)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "Traceback" not in out.stderr, out.stderr
     assert len(out.stdout.strip().splitlines()) == 1, out.stdout

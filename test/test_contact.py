@@ -5,16 +5,18 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from prosthesis_base.errors import ConfigError, ParameterError
 from prosthesis_sim.models.contact import (
     bristle_update,
-    hunt_crossley,
+    contact_potential,
     load_presets,
+    normal_force,
     object_preset,
     penetration,
+    relaxation_rate,
     tangential_force,
 )
 from prosthesis_sim.models.finger import FingerParams, FingerSide
@@ -22,9 +24,9 @@ from prosthesis_sim.models.finger import FingerParams, FingerSide
 NOMINAL_N_PER_MM = {"soft_foam": 0.2, "firm_foam": 1.0, "plastic_cup": 0.6, "rigid_padded": 10.0, "rigid": 100.0}
 
 
-def test_hunt_crossley_matches_its_formula() -> None:
+def test_elastic_normal_force_is_hunt_crossley() -> None:
     k, n, d, x, xd = 3.0e6, 1.5, 0.3, 1.2e-3, 0.05
-    assert math.isclose(hunt_crossley(k, n, d, x, xd), k * x**n * (1 + d * xd), rel_tol=1e-14)
+    assert math.isclose(normal_force(k, n, d, 0.0, x, xd, 0.0), k * x**n * (1 + d * xd), rel_tol=1e-14)
 
 
 @given(
@@ -34,17 +36,18 @@ def test_hunt_crossley_matches_its_formula() -> None:
     exponent=st.floats(1.0, 3.0),
 )
 def test_normal_force_is_never_negative(depth: float, rate: float, damping: float, exponent: float) -> None:
-    assert hunt_crossley(1e4, exponent, damping, depth, rate) >= 0.0, "an object pushes, it never pulls (no glue)"
+    assert normal_force(1e4, exponent, damping, 0.0, depth, rate, 0.0) >= 0.0, (
+        "an object pushes, it never pulls (no glue)")
 
 
 def test_no_force_without_overlap() -> None:
-    assert hunt_crossley(1e4, 1.0, 0.5, -1e-4, -1.0) == 0.0
+    assert normal_force(1e4, 1.0, 0.5, 0.0, -1e-4, -1.0, 0.0) == 0.0
 
 
 @pytest.mark.parametrize("name", sorted(NOMINAL_N_PER_MM))
 def test_presets_have_their_nominal_stiffness_at_one_millimetre(name: str) -> None:
     obj = object_preset(name)
-    force = hunt_crossley(obj.contact_stiffness, obj.contact_exponent, 0.0, 1e-3, 0.0)
+    force = normal_force(obj.contact_stiffness, obj.contact_exponent, 0.0, 0.0, 1e-3, 0.0, 0.0)
     assert math.isclose(force, NOMINAL_N_PER_MM[name], rel_tol=1e-6), "REFERENCE.md section 4 stiffness"
 
 
@@ -117,3 +120,102 @@ def test_low_friction_grip_slips_under_the_same_drag_sooner() -> None:
                 break
         firsts.append(200 if first is None else first)
     assert firsts[0] < firsts[1], "a smaller friction cone is exceeded by a smaller tangential demand"
+
+
+# --- viscoelastic objects and pads (standard linear solid, issue 18.2) -----------------------------------------
+
+VISCO = ("soft_foam", "firm_foam", "foam_ball", "padded_creep")
+
+
+@pytest.mark.parametrize("name", VISCO)
+def test_viscoelastic_presets_relax_on_the_measured_order(name: str) -> None:
+    obj = object_preset(name)
+    assert 0.5 <= obj.relaxation_time <= 20.0, "foams and pads relax within 0.5-20 s"
+    assert 0.05 <= obj.relaxation_fraction <= 0.5, "a few to tens of percent of the force relaxes"
+
+
+def _relax_at_fixed_depth(g: float, tau: float, depth: float, t_end: float, h: float = 1e-3) -> tuple[float, float]:
+    """(force, relaxed indentation) after holding ``depth`` for ``t_end``, the state integrated by RK4."""
+    r = 0.0
+    for _ in range(round(t_end / h)):
+        k1 = relaxation_rate(g, tau, depth, r)
+        k2 = relaxation_rate(g, tau, depth, r + 0.5 * h * k1)
+        k3 = relaxation_rate(g, tau, depth, r + 0.5 * h * k2)
+        k4 = relaxation_rate(g, tau, depth, r + h * k3)
+        r += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return normal_force(1000.0, 1.0, 0.0, g, depth, 0.0, r), r
+
+
+def test_held_penetration_relaxes_the_force_exponentially_to_the_relaxed_stiffness() -> None:
+    g, tau, depth = 0.25, 6.0, 0.02
+    for t in (1.0, 6.0, 30.0):
+        force, _ = _relax_at_fixed_depth(g, tau, depth, t)
+        expected = 1000.0 * depth * (1.0 - g * (1.0 - math.exp(-t / tau)))
+        assert math.isclose(force, expected, rel_tol=1e-9), f"SLS stress relaxation k x (1 - g (1 - e^-t/tau)) at {t} s"
+
+
+def test_viscoelastic_law_needs_the_linear_exponent() -> None:
+    with pytest.raises(ParameterError) as err:
+        object_preset("rigid", relaxation_fraction=0.1)
+    assert err.value.name == "relaxation_fraction"
+
+
+def _dissipation_rate(k: float, g: float, tau: float, d: float, x: float, r: float, v: float) -> float:
+    """``f v - dV/dt`` at state (x, r) moving at v: the power the object turns into heat."""
+    f = normal_force(k, 1.0, d, g, x, v, r)
+    rdot = relaxation_rate(g, tau, x, r)
+    h = 1e-9
+    dv_dx = (contact_potential(k, 1.0, g, x + h, r) - contact_potential(k, 1.0, g, x - h, r)) / (2 * h)
+    dv_dr = (contact_potential(k, 1.0, g, x, r + h) - contact_potential(k, 1.0, g, x, r - h)) / (2 * h)
+    return f * v - (dv_dx * v + dv_dr * rdot)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    x=st.floats(-0.01, 0.02),
+    r=st.floats(0.0, 0.03),
+    v=st.floats(-0.5, 0.5),
+    g=st.floats(0.01, 0.9),
+    tau=st.floats(0.5, 20.0),
+    d=st.floats(0.0, 20.0),
+)
+def test_object_never_returns_more_energy_than_it_stored(
+    x: float, r: float, v: float, g: float, tau: float, d: float
+) -> None:
+    rate = _dissipation_rate(1000.0, g, tau, d, x, r, v)
+    scale = 1000.0 * (abs(x) + r) * (abs(v) + (abs(x) + r) / tau)
+    kink = 1000.0 * 1e-9 * (abs(v) + 1.0 / tau)  # the central difference across the contact kink
+    assert rate >= -1e-6 * scale - kink, f"dissipation rate {rate:.3e} W < 0: energy from nothing"
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    moves=st.lists(st.tuples(st.floats(-0.005, 0.015), st.floats(0.01, 3.0)), min_size=1, max_size=8),
+    g=st.floats(0.05, 0.6),
+    tau=st.floats(0.5, 20.0),
+)
+def test_random_penetration_histories_dissipate_and_never_pull(
+    moves: list[tuple[float, float]], g: float, tau: float
+) -> None:
+    """Piecewise-linear penetration histories from a rested object: the force is never negative and is zero
+    wherever the pad does not overlap, and the work done on the object is never less than what it stores."""
+    k, h = 1000.0, 2e-3
+    x, r, work = 0.0, 0.0, 0.0
+    for target, duration in moves:
+        steps = max(1, round(duration / h))
+        v = (target - x) / (steps * h)
+        for _ in range(steps):
+            f_start = normal_force(k, 1.0, 0.0, g, x, v, r)
+            k1 = relaxation_rate(g, tau, x, r)
+            k2 = relaxation_rate(g, tau, x + 0.5 * h * v, r + 0.5 * h * k1)
+            k3 = relaxation_rate(g, tau, x + 0.5 * h * v, r + 0.5 * h * k2)
+            k4 = relaxation_rate(g, tau, x + h * v, r + h * k3)
+            r += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x += v * h
+            f_end = normal_force(k, 1.0, 0.0, g, x, v, r)
+            work += 0.5 * (f_start + f_end) * v * h
+            assert f_end >= 0.0, "no adhesion"
+            if x <= 0.0:
+                assert f_end == 0.0, "no force from nothing: no overlap, no force"
+            stored = contact_potential(k, 1.0, g, x, r)
+            assert work >= stored - 1e-9 - 1e-4 * abs(work), f"W = {work:.3e} J < V = {stored:.3e} J"

@@ -1,4 +1,4 @@
-"""Design studies: brake holding through the transmission, the vectorized closing-time/grip sweep, the CLIs."""
+"""Design studies: brake holding through the transmission, the CLIs (the design sweep: test_design_sweep.py)."""
 
 from __future__ import annotations
 
@@ -6,19 +6,14 @@ import itertools
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from prosthesis_sim.design import holding
 from prosthesis_sim.models.brake import ring_static_torque
 from prosthesis_sim.models.kinematics import FingerKinematics
+from prosthesis_sim.models.transmission import drivetrain_strength
 from prosthesis_stack.cli.main import main
-from prosthesis_stack.cli.simulate import parse_overrides
-from prosthesis_stack.design import sweep
-from prosthesis_stack.metrics import grasp_metrics
-from prosthesis_stack.reference import Scenario, simulate
+from prosthesis_stack.overrides import parse_overrides
 from prosthesis_stack.system import SystemConfig
 
 
@@ -41,14 +36,13 @@ def test_holding_row1_at_the_default_transmission(hold_study: holding.HoldingStu
     assert row.torque_ring == pytest.approx(2.3625)  # the default brake is Table 2 row 1
     kin = FingerKinematics(cfg.finger)
     q1c, normal = holding.contact_pose(kin, cfg)
-    force = kin.fingertip_force_from_shaft_torque(2.3625, q1c, normal)
+    eta_b = cfg.motor.gear_backdrive_efficiency
+    held = 2.3625 / eta_b  # the load reaches the brake through the back-driven gear
+    force = kin.fingertip_force_from_shaft_torque(held, q1c, normal)
     assert row.force_ring == pytest.approx(force)
     assert row.mass_ring == pytest.approx(force / 9.80665)
-    assert row.mass_ring == pytest.approx(112.5, abs=0.5)  # the figure reported: ~4.5x the paper's 25 kg
-    assert row.mass_paper == pytest.approx(56.2, abs=0.5)
-    assert row.lever == pytest.approx(2.3625 / force)
-    assert row.lever < 0.010  # far below the 10-23 mm the paper's 20-25 kg would need
-    assert row.rod_tension == pytest.approx(2.3625 * 50 / 0.006)
+    assert row.rod_tension == pytest.approx(held * cfg.finger.gear_ratio / cfg.finger.pulley_radius)
+    assert row.gear_torque == pytest.approx(held * cfg.finger.gear_ratio)
     assert math.degrees(q1c) == pytest.approx(38.5, abs=0.1)
 
 
@@ -61,100 +55,53 @@ def test_holding_monotone_in_r_out_and_paper_is_half(hold_study: holding.Holding
         assert r.torque_ring == pytest.approx(2.0 * r.torque_paper)
         # the return-spring share does not scale, so the forces are a hair over a factor 2 apart
         assert r.force_ring == pytest.approx(2.0 * r.force_paper, rel=2e-3)
-        assert r.friction_mass_ring == pytest.approx(2 * 0.8 * r.mass_ring)
-    assert min(r.mass_paper for r in hold_study.rows) > 25.0  # the brake is not the limit of 20-25 kg
+    assert min(r.mass_paper for r in hold_study.rows) > 25.0  # the brake alone is not the limit of 20-25 kg
 
 
 def test_holding_gear_for_the_paper_mass(hold_study: holding.HoldingStudy, cfg: SystemConfig) -> None:
     from prosthesis_base.params import replace
 
     g20, g25 = hold_study.gear_for_paper
-    assert 5.0 < g20 < g25 < 15.0
+    assert 4.0 < g20 < g25 < 12.0
     kin = FingerKinematics(replace(cfg.finger, gear_ratio=g25))
     q1c, normal = hold_study.contact_q1, hold_study.contact_normal
-    torque = ring_static_torque(cfg.brake.spring_force, 0.3, 0.005, 0.02)
+    torque = ring_static_torque(cfg.brake.spring_force, 0.3, 0.005, 0.02) / cfg.motor.gear_backdrive_efficiency
     assert kin.fingertip_force_from_shaft_torque(torque, q1c, normal) / 9.80665 == pytest.approx(25.0, rel=1e-9)
 
 
-# --- sweep --------------------------------------------------------------------------------------------
+def test_each_drivetrain_limit_is_its_strength_through_virtual_work(hold_study: holding.HoldingStudy,
+                                                                    cfg: SystemConfig) -> None:
+    strength = drivetrain_strength()
+    kin = FingerKinematics(cfg.finger)
+    q1c, normal = hold_study.contact_q1, hold_study.contact_normal
+    limits = {lim.name: lim.force for lim in hold_study.limits}
+
+    def shaft(force: float) -> float:
+        return kin.shaft_torque_from_fingertip_force(force, q1c, normal)
+
+    g, r_p = cfg.finger.gear_ratio, cfg.finger.pulley_radius
+    assert shaft(limits["gear rating"]) * g == pytest.approx(strength.gear_rated_torque), "gear output = rating"
+    assert shaft(limits["rod yield"]) * g / r_p == pytest.approx(strength.rod_yield_force), "rod tension = yield"
+    assert strength.rod_yield_force == pytest.approx(math.pi / 4 * strength.rod_diameter ** 2
+                                                     * strength.rod_yield_strength)
+    assert shaft(limits["brake"]) * cfg.motor.gear_backdrive_efficiency == pytest.approx(
+        cfg.brake.full_holding_torque), "the back-driven gear passes eta_b of the load to the brake"
 
 
-def test_sweep_vectorized_equals_loop(cfg: SystemConfig) -> None:
-    gears, pulleys = sweep.config_grid(np.linspace(8.0, 300.0, 10), np.linspace(0.002, 0.02, 5))
-    vec = sweep.sweep_vectorized(gears, pulleys, cfg)
-    loop = sweep.sweep_loop(gears, pulleys, cfg)
-    assert len(vec) == len(loop) == 50
-    for name in sweep.SweepResult.__dataclass_fields__:
-        np.testing.assert_allclose(getattr(vec, name), getattr(loop, name), rtol=1e-9, err_msg=name)
+def test_the_weakest_part_sets_the_held_mass(cfg: SystemConfig) -> None:
+    from prosthesis_base.params import replace
 
-
-def test_sweep_pairs_and_grid_inputs(cfg: SystemConfig) -> None:
-    grid = sweep.sweep_vectorized(np.array([20.0, 50.0, 80.0]), np.array([0.004, 0.006]), cfg)
-    assert len(grid) == 6  # two 1-D arrays of different lengths: the full grid
-    pairs = sweep.sweep_vectorized([50.0, 80.0], [0.006, 0.004], cfg)
-    assert len(pairs) == 2
-    assert pairs.closing_time[0] == pytest.approx(grid.closing_time[3])  # (50, 0.006) in ij order
-
-
-def test_sweep_default_point_and_ratio_scaling(cfg: SystemConfig) -> None:
-    d = sweep.sweep_vectorized([50.0], [0.006], cfg)
-    assert d.closing_time[0] == pytest.approx(0.446, abs=0.005)
-    assert d.max_grip[0] == pytest.approx(79.6, abs=0.5)
-    assert d.pullout_grip[0] > d.max_grip[0]
-    # same G / r_p, same figures (the model depends on the ratio only)
-    same = sweep.sweep_vectorized([25.0], [0.003], cfg)
-    assert same.closing_time[0] == pytest.approx(d.closing_time[0])
-    assert same.max_grip[0] == pytest.approx(d.max_grip[0])
-
-
-def dominated(t: np.ndarray, f: np.ndarray, i: int) -> bool:
-    better_eq = (t <= t[i]) & (f >= f[i])
-    strictly = (t < t[i]) | (f > f[i])
-    return bool(np.any(better_eq & strictly))
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 20), st.integers(0, 20)), min_size=1, max_size=40))
-def test_pareto_front_is_exactly_the_non_dominated_set(points: list[tuple[int, int]]) -> None:
-    t = np.array([p[0] for p in points], dtype=float)
-    f = np.array([p[1] for p in points], dtype=float)
-    front = set(sweep.pareto_front(t, f).tolist())
-    for i in range(len(points)):
-        assert (i in front) == (not dominated(t, f, i)), (i, points)
-
-
-def test_pareto_front_skips_nan() -> None:
-    front = sweep.pareto_front([1.0, np.nan, 2.0], [1.0, 5.0, 3.0])
-    assert front.tolist() == [0, 2]
-
-
-def high_target_run(gear: float, duration: float) -> tuple[float, float, float, float]:
-    """simulate() pushing towards 390 N on the rigid object until the motor loses steps: peak force, closing."""
-    ov: dict[str, dict[str, object]] = {"stepper_driver": {"gear_ratio": gear},
-          "phalanx_dynamics": {"gear_ratio": gear, "object": "rigid"},
-          "grasp_controller": {"max_grip_force": 400.0, "max_motor_angle": 100.0}}
-    c = SystemConfig.from_files(overrides=ov)
-    sc = Scenario(duration=duration, commands=((0.05, 390.0),), name="pull_out")
-    r = simulate(c, sc, coupling="jacobi")
-    m = grasp_metrics(r.time, r["contact_force"], r.states, 390.0, 0.05)
-    model = sweep.sweep_vectorized([gear], [c.finger.pulley_radius], c)
-    assert "FAULT" in r.states and r["lost_steps"].max() > 0  # it was stopped by pull-out, not by a limit
-    return m.max_force, float(model.pullout_grip[0]), m.closing_time, float(model.closing_time[0])
-
-
-@pytest.mark.parametrize(("gear", "duration"), [(50.0, 1.6), (30.0, 0.8)])
-def test_sweep_model_against_simulate(gear: float, duration: float) -> None:
-    peak, pull, t_sim, t_model = high_target_run(gear, duration)
-    assert pull == pytest.approx(peak, rel=0.15)
-    assert t_model == pytest.approx(t_sim, rel=0.20)
-
-
-def test_sweep_closing_time_at_the_default_config(cfg: SystemConfig) -> None:
-    sc = Scenario(duration=0.6, commands=((0.05, 20.0),), name="close")
-    r = simulate(cfg, sc, coupling="jacobi")
-    m = grasp_metrics(r.time, r["contact_force"], r.states, 20.0, 0.05)
-    model = sweep.sweep_vectorized([cfg.finger.gear_ratio], [cfg.finger.pulley_radius], cfg)
-    assert float(model.closing_time[0]) == pytest.approx(m.closing_time, rel=0.20)
+    default = holding.study(cfg)
+    weakest = min(default.limits[:3], key=lambda lim: lim.force)
+    assert default.hook.limit == weakest.name and default.hook.mass == pytest.approx(weakest.force / 9.80665)
+    squeeze = min(default.limits, key=lambda lim: lim.force).force
+    assert default.friction_grip.mass == pytest.approx(2 * cfg.obj.friction_coefficient * squeeze / 9.80665), (
+        "an object held by pad friction: 2 mu N / g with the squeeze N the weakest part allows")
+    strong = replace(drivetrain_strength(), gear_rated_torque=5000.0, rod_diameter=0.05)
+    assert holding.study(cfg, strong).hook.limit == "brake", "with gear and rod strong enough the brake is the limit"
+    locked = holding.study(replace(cfg, motor=replace(cfg.motor, gear_backdrive_efficiency=0.0)), strong)
+    assert math.isinf(locked.limits[0].force) and locked.hook.limit != "brake", (
+        "a self-locking gear holds any load without the brake")
 
 
 # --- CLIs ---------------------------------------------------------------------------------------------
@@ -165,18 +112,8 @@ def test_holding_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert main(["design", "holding", "-o", str(out)]) == 0
     assert out.stat().st_size > 10_000
     text = capsys.readouterr().out
-    assert "effective lever" in text and "kg" in text
-
-
-def test_sweep_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "sweep.png"
-    argv = ["design", "sweep", "--gears", "10", "150", "8", "--pulleys", "0.003", "0.015", "5", "--no-progress",
-            "-o", str(out)]
-    assert main(argv) == 0
-    assert out.stat().st_size > 10_000
-    text = capsys.readouterr().out
-    assert "40 configurations" in text and "Pareto front" in text and "default configuration" in text
-    assert main(["design", "sweep", "--gears", "10", "150", "0", "-o", str(out)]) == 2
+    assert "hook grip:" in text and "set by the gear rating" in text and "friction grip" in text
+    assert "REFUTED: the paper's 20-25 kg" in text
 
 
 def test_simulate_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -201,25 +138,32 @@ def test_angles_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, "a real PNG plot"
     text = capsys.readouterr().out
-    table = {}
+    from prosthesis_base.params import replace
+
+    tables: dict[str, dict[float, list[float]]] = {}
     for line in text.splitlines():
         cells = line.split()
-        if len(cells) == 5 and cells[0].replace(".", "", 1).isdigit():
+        if line.startswith(("slider_crank: dead zone", "pulley: dead zone")):
+            table = tables.setdefault(line.split(":")[0], {})
+        elif len(cells) == 5 and cells[0].replace(".", "", 1).isdigit():
             table[float(cells[0])] = [float(c) for c in cells[1:]]
-    assert sorted(table) == [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0], "one row per initial angle, 0-30 deg by 5"
-    finger = FingerParams()
-    rows = {r.initial_angle_deg: r for r in angles.study(finger, object_for(finger), list(table), 1e-3)}
-    for deg in (15.0, 20.0, 25.0):
-        dead, contact, clearance_mm, breakaway = table[deg]
-        r = rows[deg]
-        assert math.isfinite(dead) and dead > 0.0, f"{deg} deg is clear of the dead centre"
-        assert (dead, contact, clearance_mm, breakaway) == pytest.approx(
-            (r.dead_zone, r.to_contact, r.clearance * 1e3, r.breakaway_rod_force), abs=0.051
-        ), f"the printed {deg} deg row is the study's"
-    assert math.isinf(table[0.0][0]), "the straight finger is locked at the crank's dead centre"
-    confirmed, _ = angles.verdict(list(rows.values()))
-    verdict = [line for line in text.splitlines() if line.startswith(("CONFIRMED", "REFUTED"))]
-    assert len(verdict) == 1 and verdict[0].startswith("CONFIRMED" if confirmed else "REFUTED")
+    assert set(tables) == {"slider_crank", "pulley"}, "the study runs for both finger transmissions"
+    for kind, table in tables.items():
+        assert sorted(table) == [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0], "one row per initial angle, 0-30 deg by 5"
+        finger = replace(FingerParams(), transmission=kind)
+        rows = {r.initial_angle_deg: r for r in angles.study(finger, object_for(finger), list(table), 1e-3)}
+        for deg in (15.0, 20.0, 25.0):
+            dead, contact, clearance_mm, breakaway = table[deg]
+            r = rows[deg]
+            assert math.isfinite(dead) and dead > 0.0, f"{deg} deg is clear of the dead centre"
+            assert (dead, contact, clearance_mm, breakaway) == pytest.approx(
+                (r.dead_zone, r.to_contact, r.clearance * 1e3, r.breakaway_rod_force), abs=0.051
+            ), f"the printed {kind} {deg} deg row is the study's"
+        confirmed, _ = angles.verdict(list(rows.values()))
+        verdict = [line for line in text.splitlines() if line.startswith(f"{kind}: ") and "dead zone" not in line[:30]]
+        assert len(verdict) == 1 and verdict[0].startswith(f"{kind}: " + ("CONFIRMED" if confirmed else "REFUTED"))
+    assert math.isinf(tables["slider_crank"][0.0][0]), "the straight finger is locked at the crank's dead centre"
+    assert math.isfinite(tables["pulley"][0.0][0]), "the paper's pulley has no dead centre"
     assert "15-25 deg" in verdict[0] and f"wrote {out}" in text
 
 

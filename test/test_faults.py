@@ -1,18 +1,19 @@
-"""Fault injection on the real multi-process graph: kill a node's process and check the stack stays safe.
+"""Faults where users meet them: a node's process dies, or stalls, in the running graph (docs/faults.md).
 
-Each test runs a short lockstep scenario with :func:`prosthesis_stack.graph_run.run_scenario` and injects the
-fault from its ``during`` callback at a simulation time, e.g. once the finger reports HOLDING. A probe node in a
-context of its own (spun in a background thread) records what an external tool would see: ``/diagnostics``,
-the controller's stamped ``motor/command`` and the driver's ``motor/driver`` (lost steps).
-
-Times in the assertions are simulation times (the lockstep clock), measured from the stamps on the contract
-topics; the grasp state is unstamped, so the time it changes is taken from the commander's clock when the test
-process sees it, which can only be later than the real change (a conservative bound).
+The kill tests drive ``prosthesis bringup`` as a user runs it (a subprocess from another working directory, at
+its defaults) and watch it from this process as the ``ros2`` tools would (:mod:`bringup_user`): wall times are
+measured from the signal to what the observer hears, simulation times from the stamps on the contract topics.
+The lockstep tests (a stalled participant, one leaving without a supervisor, the overloaded stepper) run
+:func:`prosthesis_stack.graph_run.run_scenario`, whose scripted commander is itself a lockstep participant, so
+two runs compare step by step.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import signal
 import threading
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,18 +21,23 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from bringup_user import Bringup, Observer, bringup_and_observer
+from conftest import alive
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
 from prosthesis_base.ros.lockstep import NS_PER_S, stamp_to_ns
+from prosthesis_control.grasp import GraspController, initial_grasp_inputs
 from prosthesis_sim.models.brake import Brake
 from prosthesis_stack.graph import Graph, GraphSpec
-from prosthesis_stack.graph_run import run_scenario
+from prosthesis_stack.graph_run import GraphRun, run_scenario
 from prosthesis_stack.nodes.commander import Commander
-from prosthesis_stack.reference import Scenario
+from prosthesis_stack.reference import Scenario, Simulation
+from prosthesis_stack.supervisor import supervised
 from prosthesis_stack.system import SystemConfig
 
 NS = "/finger"
@@ -39,6 +45,10 @@ SENSOR, CONTROLLER, STEPPER, BRAKE = (f"{NS}/{n}" for n in ("force_sensor", "gra
                                                             "stepper_driver", "brake"))
 PROBE_QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 STEP = 1e-3
+TARGET, SECOND = 20.0, 25.0
+BRAKE_PARAMS = SystemConfig.from_files().brake
+FULL_TORQUE = Brake(BRAKE_PARAMS, engaged=True).advance(0.5).holding_torque
+OLD_PARTICIPANT_TIMEOUT = 20.0  # [s] wall: what used to drop a silent participant (and Fast DDS's default lease)
 
 
 @dataclass
@@ -124,16 +134,183 @@ def sim_clock_log(log_dir: Path) -> str:
     return (log_dir / "sim_clock.log").read_text(errors="replace")
 
 
-def test_force_sensor_killed_while_holding(probe: Probe, tmp_path: Path) -> None:
-    """SIGKILL the force sensor while HOLDING: stale input → FAULT within ~50 ms of sim time with the brake on,
-    the object is not dropped, the clock goes on without the dead sensor, and after a restart a new command
-    recovers the grasp."""
-    target, second = 20.0, 25.0
+def last_before(rows: list[tuple[float, float, float]], t: float) -> float:
+    """The value of the newest sample stamped no later than ``t``."""
+    return max(((s, v) for s, v, _ in rows if s <= t), default=(t, float("nan")))[1]
+
+
+@pytest.mark.graph
+def test_force_sensor_killed_while_holding(ros_domain: int, tmp_path: Path) -> None:
+    """``prosthesis bringup`` at its defaults, 20 N grasp, SIGKILL of force_sensor while HOLDING: the supervisor
+    tells sim_clock within 1 s of wall time and the clock steps on; the controller FAULTs within 1 s of wall time,
+    the brake holds, >= 95 % of the grip is kept; the bring-up goes on and exits 1 naming the dead node."""
+    with bringup_and_observer(tmp_path) as (bringup, obs):
+        obs.hold(TARGET)
+        grip = obs.contact.last()
+        killed = bringup.signal("force_sensor", signal.SIGKILL)
+        assert obs.wait(lambda: obs.first("FAULT", killed) is not None, 60.0), f"no FAULT: {obs.states[-3:]}"
+        fault = obs.first("FAULT", killed)
+        assert fault is not None
+        t_dead = max(t for t, _, _ in obs.measured.rows)  # the dead sensor's last reading
+        assert obs.wait(lambda: obs.now >= t_dead + 0.5, 60.0), f"simulation time stopped at {obs.now:.3f} s"
+        resumed = next(w for t, _, w in obs.clock.since(t_dead + 0.01))  # 10 steps the sensor cannot answer
+        lost = [(lvl, w) for lvl, m, _, w in obs.status("/sim_clock") if SENSOR in m]
+        code = bringup.stop()
+    assert lost and lost[0][0] == 2, f"the lost participant is an ERROR on /diagnostics: {lost[:1]}"
+    learned = lost[0][1]  # sim_clock reports the drop at once: heard no earlier than it happened
+    assert learned - killed <= 1.0, f"sim_clock reported the exit {learned - killed:.2f} s after the kill"
+    assert "participant /finger/force_sensor exited (its supervisor says)" in bringup.log("sim_clock")
+    assert resumed - killed <= 1.0, f"the clock went on {resumed - killed:.2f} s after the kill"
+    assert fault[2] - killed <= 1.0, f"FAULT heard {fault[2] - killed:.2f} s (wall) after the kill"
+    held = [v for t, v, _ in obs.brake.since(t_dead)]
+    assert held and min(held) >= 0.95 * FULL_TORQUE, f"brake let go: {min(held):.3f} of {FULL_TORQUE:.3f} N*m"
+    kept = [v for t, v, _ in obs.contact.since(t_dead)]
+    assert len(kept) > 100 and min(kept) >= 0.95 * grip, f"grip fell {grip:.2f} -> {min(kept):.2f} N"
+    assert code == 1, f"a node died: exit code 1, got {code}"
+    assert bringup.said(f"{SENSOR}: exited 1 time(s) (SIGKILL), respawned 0 time(s), down at the end"), bringup.lines
+    print(f"\nsensor SIGKILL while HOLDING: sim_clock told {learned - killed:.3f} s, clock on "
+          f"{resumed - killed:.3f} s, FAULT heard {fault[2] - killed:.3f} s after the kill (wall); brake >= "
+          f"{min(held):.3f} N*m ({min(held) / FULL_TORQUE:.1%} of full); grip {grip:.2f} -> min {min(kept):.2f} N "
+          f"({min(kept) / grip:.1%}); sim time {t_dead:.3f} -> {obs.now:.3f} s")
+
+
+@pytest.mark.graph
+def test_controller_killed_while_closing_the_watchdog_engages_the_brake(ros_domain: int, tmp_path: Path) -> None:
+    """SIGKILL of grasp_controller while CLOSING (brake released), bring-up at its defaults: no brake/command for
+    command_timeout, the brake's watchdog engages it, full torque within command_timeout + engage_time of sim time
+    after the controller's last command; simulation goes on."""
+    limit = BRAKE_PARAMS.command_timeout + BRAKE_PARAMS.engage_time
+    with bringup_and_observer(tmp_path) as (bringup, obs):
+        obs.grasp(TARGET)
+        # at the brake's release (about 0.1 s into a 0.5 s close): the observer hears the graph a little late
+        released = lambda: obs.state == "CLOSING" and obs.brake.last() == 0.0  # noqa: E731
+        assert obs.wait(released, 240.0), f"never CLOSING with the brake released: {obs.states}"
+        killed = bringup.signal("grasp_controller", signal.SIGKILL)
+        heard_at_kill = obs.now
+        assert obs.wait(lambda: bool(obs.motor_command.rows) and obs.now >= obs.motor_command.rows[-1][0] + 0.5,
+                        60.0), f"simulation time stopped at {obs.now:.3f} s"
+        code = bringup.stop()
+    t_last = max(t for t, _, _ in obs.motor_command.rows)  # the dead controller's last command
+    brake = sorted((t, v) for t, v, _ in obs.brake.rows)
+    assert last_before(obs.brake.rows, t_last) == 0.0, "the brake was not released when the controller died"
+    rising = next(t for t, v in brake if t > t_last and v > 0.0)
+    engaged = next(t for t, v in brake if t > t_last and v >= 0.95 * FULL_TORQUE)
+    assert rising - t_last >= BRAKE_PARAMS.command_timeout - STEP, f"engaged {rising - t_last:.4f} s: too early"
+    assert engaged - t_last <= limit + 2 * STEP, (
+        f"95 % of full torque {engaged - t_last:.4f} s after the last command: later than command_timeout "
+        f"{BRAKE_PARAMS.command_timeout} s + engage_time {BRAKE_PARAMS.engage_time} s")
+    assert min(v for t, v in brake if t >= engaged) >= 0.95 * FULL_TORQUE, "the brake let go again"
+    assert any(v.get("watchdog_tripped") == "True" and lvl == 1 for lvl, _, v, _ in obs.status(BRAKE))
+    assert code == 1 and bringup.said(f"{CONTROLLER}: exited 1 time(s) (SIGKILL)"), bringup.lines
+    print(f"\ncontroller SIGKILL while CLOSING (heard t={heard_at_kill:.3f} s at the kill, wall {killed:.1f}): last "
+          f"command t={t_last:.3f} s, brake "
+          f"torque rises after {(rising - t_last) * 1e3:.0f} ms, 95 % of {FULL_TORQUE:.3f} N*m after "
+          f"{(engaged - t_last) * 1e3:.1f} ms (limit {limit * 1e3:.0f} ms) of sim time")
+
+
+@pytest.mark.graph
+@pytest.mark.parametrize("node", ["force_sensor", "grasp_controller"])
+def test_respawned_node_is_back_and_a_new_grasp_completes(node: str, ros_domain: int, tmp_path: Path) -> None:
+    """``prosthesis bringup --respawn``: the node SIGKILLed while HOLDING is started again with its parameters,
+    rejoins the lockstep, and a new 25 N command completes (HOLDING at 25 N). The command is repeated until the
+    grasp settles, as a user would (the first may reach a controller not yet matched): a respawned controller
+    starts as at power-up, OPEN, so it opens the finger (lets go of what it held) before the new grasp; a respawned
+    sensor leaves the controller in FAULT until the command re-squeezes."""
+    fqn = f"{NS}/{node}"
+    with bringup_and_observer(tmp_path, "--respawn") as (bringup, obs):
+        obs.hold(TARGET)
+        killed = bringup.signal(node, signal.SIGKILL)
+        assert obs.wait(lambda: bringup.said(f"{fqn} respawned"), 60.0), bringup.lines
+        back = lambda: f"participant {fqn} is back" in bringup.log("sim_clock")  # noqa: E731
+        assert obs.wait(back, 120.0), "the respawned node never rejoined the lockstep"
+        rejoined = time.monotonic()
+        settled = lambda: (obs.state == "HOLDING" and obs.first("HOLDING", rejoined) is not None  # noqa: E731
+                           and abs(obs.contact.last() - SECOND) <= 0.05 * SECOND)
+        deadline = time.monotonic() + 240.0
+        while not settled() and time.monotonic() < deadline:  # repeated until the (new) controller hears it
+            obs.command.publish(Float64(data=SECOND))
+            obs.wait(lambda: obs.first("SQUEEZING", rejoined) is not None or obs.first("CLOSING", rejoined)
+                     is not None, 1.0)
+            obs.wait(settled, 30.0)
+        grip = obs.contact.last()
+        code = bringup.stop()
+    faults = sorted({m for lvl, m, _, w in obs.status(CONTROLLER) if lvl == 2 and w >= rejoined})
+    assert settled(), f"no new grasp after the respawn: {obs.states[-6:]}, contact {grip:.2f} N"
+    assert code == 1 and bringup.said(f"{fqn}: exited 1 time(s) (SIGKILL), respawned 1 time(s), running at the end")
+    print(f"\n--respawn {node}: back in the lockstep {rejoined - killed:.1f} s (wall) after the kill, new grasp "
+          f"HOLDING at {grip:.2f} N of {SECOND} N; states {[s for _, s, _ in obs.states[-5:]]}, faults {faults}")
+
+
+@pytest.mark.graph
+def test_on_exit_shutdown_stops_everything_with_exit_code_1(ros_domain: int, tmp_path: Path) -> None:
+    """``--on-exit shutdown`` (scripted runs): one node dying stops every process; the exit code is 1 and the
+    summary names the node and its signal."""
+    bringup = Bringup(tmp_path, "--on-exit", "shutdown")
+    observer = Observer()
+    try:
+        assert observer.wait(lambda: observer.now > 0.05, 180.0), "the clock never ran"
+        children = [bringup.pid(n) for n in ("stepper_driver", "phalanx_dynamics", "force_sensor", "sim_clock")]
+        bringup.signal("brake", signal.SIGKILL)
+        assert observer.wait(lambda: bringup.proc.poll() is not None, 60.0), "the bring-up kept running"
+    finally:
+        code = bringup.stop()
+        observer.close()
+    assert code == 1, code
+    assert bringup.said(f"{BRAKE} exited (SIGKILL); policy shutdown: stopping every node"), bringup.lines
+    assert bringup.said(f"{BRAKE}: exited 1 time(s) (SIGKILL)"), bringup.lines
+    assert not [pid for pid in children if pid is not None and alive(pid)], "a node outlived the bring-up"
+
+
+def observed(run: GraphRun) -> dict[str, dict[float, object]]:
+    """Every watched topic's value by stamp (the watcher may miss samples; what it has is compared)."""
+    watch = run.commanders[NS].watch
+    assert watch is not None
+    return {key: dict(zip(s.t, s.values, strict=True)) for key, s in watch.series.items()}
+
+
+@pytest.mark.graph
+def test_a_stalled_participant_is_waited_for_and_the_run_stays_bit_identical(tmp_path: Path,
+                                                                             ros_domain: int) -> None:
+    """SIGSTOP phalanx_dynamics for longer than the old participant_timeout (20 s) and input_timeout (10 s) while
+    closing, then SIGCONT: nobody is dropped, nothing goes stale, and every sample is bit-identical to an
+    undisturbed run (supervised graph at default timeouts)."""
+    scenario = Scenario(duration=1.0, commands=((0.05, TARGET),))
+    spec = supervised(GraphSpec(log_dir=str(tmp_path / "logs")))
+    undisturbed = observed(run_scenario(spec, scenario, deadline=600.0))
+    marks: dict[str, float] = {}
+
+    def during(graph: Graph, commanders: dict[str, Commander]) -> None:
+        now = commanders[NS].now_ns / NS_PER_S
+        process = graph.processes[f"{NS}/phalanx_dynamics"]
+        if "stop" not in marks and now >= 0.3:
+            process.send_signal(signal.SIGSTOP)
+            marks["stop"], marks["stop_wall"] = now, time.monotonic()
+        elif "cont" not in marks and "stop" in marks and time.monotonic() - marks["stop_wall"] > 1.05 * (
+                OLD_PARTICIPANT_TIMEOUT):
+            marks["clock_during_stop"] = commanders[NS].now_ns / NS_PER_S - marks["stop"]
+            process.send_signal(signal.SIGCONT)
+            marks["cont"] = time.monotonic() - marks["stop_wall"]
+
+    stalled_spec = supervised(GraphSpec(log_dir=str(tmp_path / "stalled_logs")))
+    stalled = observed(run_scenario(stalled_spec, scenario, during=during, deadline=600.0))
+    assert "cont" in marks, f"the stall was not injected: {marks}"
+    assert marks["clock_during_stop"] <= 0.01, "the clock stepped on without the stopped participant"
+    common = {k: sorted(undisturbed[k].keys() & stalled[k].keys()) for k in undisturbed}
+    assert all(len(c) > 100 for c in common.values()), {k: len(c) for k, c in common.items()}
+    differ = {k: t for k, c in common.items() for t in c if undisturbed[k][t] != stalled[k][t]}
+    assert not differ, f"the stalled run departs from the undisturbed one: {sorted(differ.items())[:3]}"
+    log = (tmp_path / "stalled_logs" / "sim_clock.log").read_text()
+    assert "continuing without it" not in log, "a slow participant was dropped"
+    print(f"\nSIGSTOP phalanx_dynamics {marks['cont']:.1f} s at t={marks['stop']:.3f} s: no drop, "
+          f"{sum(len(c) for c in common.values())} samples compared, all bit-identical")
+
+
+@pytest.mark.graph
+def test_a_participant_leaving_without_a_supervisor_is_seen_in_the_dds_graph(probe: Probe, tmp_path: Path) -> None:
+    """No supervisor (run_scenario): force_sensor ends cleanly (SIGTERM) while HOLDING; sim_clock sees it leave
+    the DDS graph within 1 s of wall time and steps on, the controller FAULTs on the stale force with the brake on
+    and the grip kept; restarted, the sensor rejoins and a new command recovers the grasp at 25 N."""
     log_dir = tmp_path / "logs"
-    spec = GraphSpec(
-        log_dir=str(log_dir),
-        overrides={"sim_clock": {"participant_timeout": 1.0}, "grasp_controller": {"input_timeout": 0.2}},
-    )
     states = StateLog()
     marks: dict[str, float] = {}
 
@@ -142,118 +319,47 @@ def test_force_sensor_killed_while_holding(probe: Probe, tmp_path: Path) -> None
         now = c.now_ns / NS_PER_S
         state = states.update(c)
         if "kill" not in marks and state == "HOLDING":
-            if "holding" not in marks:
-                marks["holding"] = now
-            elif now >= marks["holding"] + 0.1:  # held for 0.1 s: now the sensor dies
-                graph.kill(SENSOR)
-                marks["kill"] = now
+            marks.setdefault("holding", now)
+            if now >= marks["holding"] + 0.1:
+                graph.kill(SENSOR, signal.SIGTERM)
+                marks["kill"], marks["kill_wall"] = now, time.monotonic()
+        if "kill" in marks and "seen" not in marks and any(
+                lvl == 2 and SENSOR in m for lvl, m, _ in probe.status("/sim_clock")):
+            marks["seen"] = time.monotonic() - marks["kill_wall"]
         if "kill" in marks and "restart" not in marks and state == "FAULT" and now >= marks["kill"] + 0.15:
             graph.restart(SENSOR)
             marks["restart"] = now
 
-    scenario = Scenario(duration=2.6, commands=((0.05, target), (1.5, second)))
-    run = run_scenario(spec, scenario, during=during, deadline=120.0)
+    scenario = Scenario(duration=2.6, commands=((0.05, TARGET), (1.5, SECOND)))
+    run = run_scenario(GraphSpec(log_dir=str(log_dir)), scenario, during=during, deadline=600.0)
     c = run.commanders[NS]
     assert {"kill", "restart"} <= marks.keys(), f"fault not injected: {marks}, states {states.changes}"
-
-    # The sensor's last sample before it died, and the first FAULT after it.
+    log = sim_clock_log(log_dir)
+    assert f"participant {SENSOR} left the DDS graph" in log
+    assert marks.get("seen", 99.0) <= 1.0, f"sim_clock reported it gone {marks.get('seen')} s after it left"
+    assert f"participant {SENSOR} is back" in log
     t_meas, _ = series(c, "measured_force")
     t_dead = float(t_meas[t_meas <= marks["kill"] + 0.05].max())
     t_fault = states.first("FAULT", after=marks["kill"] - 0.01)
-    assert t_fault is not None, f"no FAULT after the sensor died: {states.changes}"
-    detect = t_fault - t_dead
-    assert 0.0 < detect <= 0.050 + 0.012, f"stale sensor seen {detect * 1e3:.1f} ms (sim) after its last sample"
-
-    # Brake on throughout, object not dropped: from the kill until the end of the run.
+    assert t_fault is not None and 0.0 < t_fault - t_dead <= 0.050 + 0.012, (t_fault, t_dead)
     t_brake, brake = series(c, "brake_torque")
     held = brake[(t_brake >= t_dead) & (t_brake <= marks["restart"])]
-    full = Brake(SystemConfig.from_files().brake, engaged=True).advance(0.5).holding_torque
-    assert held.size and held.min() >= 0.9 * full, "brake not holding while the sensor is dead"
+    assert held.size and held.min() >= 0.95 * FULL_TORQUE, "brake not holding while the sensor is gone"
     t_contact, contact = series(c, "contact_force")
-    after = contact[t_contact >= t_dead]
-    assert after.size > 100 and after.min() >= 0.9 * target, (
-        f"object dropped: contact force fell to {after.min():.2f} N (target {target} N)")
-
-    # Simulation time went on: the clock dropped the sensor, the run reached its end.
-    assert c.now_ns >= round(scenario.duration * NS_PER_S)
-    assert t_contact.max() >= scenario.duration - 0.01
-    assert f"participant {SENSOR} stopped answering" in sim_clock_log(log_dir)
-    assert f"participant {SENSOR} is back" in sim_clock_log(log_dir)
-    clock_diag = probe.status("/sim_clock")
-    lost_at = next((i for i, (lvl, msg, _) in enumerate(clock_diag) if lvl == 2 and SENSOR in msg), None)
-    assert lost_at is not None, f"the lost participant is an ERROR on /diagnostics: {clock_diag[-3:]}"
-    assert any(lvl == 0 for lvl, _, _ in clock_diag[lost_at:]), "and clears when it is back"
-
-    # The restarted sensor publishes again and the second command recovers the grasp at the new target.
-    assert t_meas.max() >= scenario.duration - 0.05, "restarted sensor never published"
-    t_recover = states.first("SQUEEZING", after=t_fault) or states.first("CLOSING", after=t_fault)
-    assert t_recover is not None and states.changes[-1][1] == "HOLDING", f"no recovery: {states.changes}"
+    after = contact[(t_contact >= t_dead) & (t_contact <= marks["restart"])]
+    assert after.size > 50 and after.min() >= 0.95 * TARGET, f"grip fell to {after.min():.2f} N"
     late = contact[t_contact >= scenario.duration - 0.1]
-    assert abs(late.mean() - second) <= 1.0, f"recovered grip {late.mean():.2f} N, target {second} N"
-    ctrl = probe.status(CONTROLLER)
-    assert any(v.get("stale_input", "0") not in ("0", "") for _, _, v in ctrl), "stale fault not counted"
-    print(f"\nsensor kill: last sample t={t_dead:.3f} s, FAULT seen t={t_fault:.3f} s "
-          f"(+{detect * 1e3:.0f} ms sim), min contact after kill {after.min():.2f} N "
-          f"({after.min() / target:.1%} of target), recovered to {late.mean():.2f} N; "
-          f"wall {run.wall_time:.1f} s; states {states.changes}")
+    assert states.changes[-1][1] == "HOLDING" and abs(late.mean() - SECOND) <= 1.0, (states.changes, late.mean())
+    print(f"\nsensor SIGTERM, no supervisor: sim_clock saw it leave the DDS graph {marks['seen']:.3f} s "
+          f"after; FAULT {(t_fault - t_dead) * 1e3:.0f} ms (sim) after its last sample; recovered to "
+          f"{late.mean():.2f} N")
 
 
-def test_controller_killed_watchdog_engages_brake(probe: Probe, tmp_path: Path) -> None:
-    """SIGKILL the grasp controller while CLOSING (brake released): the brake's command watchdog engages the
-    spring brake after command_timeout, and its torque rises to full within engage_time."""
-    cfg = SystemConfig.from_files().brake
-    full = Brake(cfg, engaged=True).advance(0.5).holding_torque
-    spec = GraphSpec(
-        log_dir=str(tmp_path / "logs"),
-        overrides={"sim_clock": {"participant_timeout": 1.0}, "stepper_driver": {"input_timeout": 0.2},
-                   "brake": {"input_timeout": 0.2}},
-    )
-    states = StateLog()
-    marks: dict[str, float] = {}
-
-    def during(graph: Graph, commanders: dict[str, Commander]) -> None:
-        c = commanders[NS]
-        now = c.now_ns / NS_PER_S
-        state = states.update(c)
-        t_b, b = c.watch.series["brake_torque"].t, c.watch.series["brake_torque"].values
-        released = bool(b) and b[-1] == 0.0 and t_b[-1] > 0.1
-        # the probe joins the graph by discovery, not the lockstep: kill only once it has heard the controller
-        probe_hears = bool(probe.motor_command)
-        if "kill" not in marks and state == "CLOSING" and released and probe_hears and now >= 0.25:
-            graph.kill(CONTROLLER)
-            marks["kill"] = now
-
-    run = run_scenario(spec, Scenario(duration=1.2, commands=((0.05, 20.0),)), during=during, deadline=90.0)
-    c = run.commanders[NS]
-    assert "kill" in marks, f"controller never killed: {states.changes}"
-    t_last = max(t for t, _ in probe.motor_command)  # the dead controller's last output
-    assert t_last <= marks["kill"] + 0.05
-
-    t_brake, brake = series(c, "brake_torque")
-    assert brake[(t_brake > 0.1) & (t_brake <= t_last)].max() == 0.0, "brake was not released before the kill"
-    rising = t_brake[(t_brake > t_last) & (brake > 0.0)]
-    engaged = t_brake[(t_brake > t_last) & (brake >= 0.95 * full)]
-    assert rising.size and engaged.size, f"watchdog never engaged the brake (max {brake.max():.3f} N*m)"
-    trip = float(rising.min()) - t_last  # no command since t_last: the watchdog's clock starts there
-    full_after = float(engaged.min()) - t_last
-    assert trip >= cfg.command_timeout - STEP, f"brake engaged {trip:.4f} s after the last command: too early"
-    assert full_after <= cfg.command_timeout + cfg.engage_time + 2 * STEP, (
-        f"brake reached 95 % of full torque {full_after:.4f} s after the last command: later than "
-        f"command_timeout {cfg.command_timeout} s + engage_time {cfg.engage_time} s")
-    engage = full_after - cfg.command_timeout
-    assert brake[t_brake >= float(engaged.min())].min() >= 0.95 * full, "brake let go again"
-    assert c.now_ns >= round(1.2 * NS_PER_S), "simulation stopped with the controller"
-    brake_diag = probe.status(BRAKE)
-    assert any(v.get("watchdog_tripped") == "True" and lvl == 1 for lvl, _, v in brake_diag), brake_diag[-1:]
-    print(f"\ncontroller kill: last command t={t_last:.3f} s, brake torque rises after {trip * 1e3:.0f} ms, "
-          f"reaches 95 % of {full:.3f} N*m {full_after * 1e3:.1f} ms after it ({engage * 1e3:.1f} ms after "
-          f"command_timeout); wall {run.wall_time:.1f} s")
-
-
+@pytest.mark.graph
 def test_overloaded_stepper_lost_steps_fault(probe: Probe, tmp_path: Path) -> None:
     """A 60 N target on a driver with a lowered current limit overloads the motor: the driver loses steps and
     reports them (stall on /diagnostics), the controller FAULTs and stops advancing the motor target."""
-    spec = GraphSpec(log_dir=str(tmp_path / "logs"), overrides={"stepper_driver": {"current_limit": 0.5}})
+    spec = GraphSpec(log_dir=str(tmp_path / "logs"), overrides={"stepper_driver": {"current_limit": 0.8}})
     states = StateLog()
 
     def during(graph: Graph, commanders: dict[str, Commander]) -> None:
@@ -280,3 +386,28 @@ def test_overloaded_stepper_lost_steps_fault(probe: Probe, tmp_path: Path) -> No
           f"peak contact {contact.max():.1f} N of 60 N; wall {run.wall_time:.1f} s; states {states.changes}")
 
 
+
+
+def test_a_controller_restarted_on_a_held_finger_unlocks_without_slipping_and_grasps_again() -> None:
+    """In-process: a fresh GraspController (what a respawn starts) on a finger held at 20 N. Power-up assumes the
+    rotor at open_angle; before, it drove there against the still-engaged brake, the motor slipped 48 steps and the
+    next grasp ran away to 97 N (overforce FAULT). Now it holds the rotor until the brake is free: no lost step,
+    and the next 25 N grasp HOLDs at 25 N."""
+    sim = Simulation(SystemConfig.from_files(), coupling="jacobi")
+    for k in range(1500):
+        if k == 50:
+            sim.set_target(TARGET)
+        held = sim.step()
+    assert held.command.state.value == "HOLDING"
+    sim.controller = GraspController(sim.cfg.grasp)
+    sim.signals = dataclasses.replace(sim.signals, command=sim.controller.step(initial_grasp_inputs(
+        held.stamp_ns / NS_PER_S)))
+    states = []
+    for k in range(3000):
+        if k == 2000:
+            sim.set_target(SECOND)
+        s = sim.step()
+        states.append(s.command.state.value)
+        assert s.motor.lost_steps == held.motor.lost_steps, f"the motor slipped at step {k} ({states[-1]})"
+    assert states[-1] == "HOLDING" and abs(s.finger.normal_force - SECOND) <= 0.02 * SECOND, (
+        f"{sorted(set(states))}, {s.finger.normal_force:.2f} N")

@@ -9,6 +9,7 @@ import numpy as np
 from prosthesis_base.params import replace
 from prosthesis_sim.models.contact import object_preset
 from prosthesis_sim.models.finger import FingerParams, FingerSide, object_for
+from prosthesis_sim.models.kinematics import return_spring_torque, tip_jacobian
 
 FINGER = FingerParams()
 MOTOR_SPEED = 2 * math.pi * 5.0  # NEMA 17 at ~5 rev/s with ~0.2 N m available
@@ -18,7 +19,8 @@ def test_finger_at_rest_with_drive_at_zero_stays_at_initial_angles() -> None:
     side = FingerSide(FINGER, object_for(FINGER))
     for _ in range(200):
         state = side.advance(1e-3, 0.0, 0.0)
-    assert state.positions == FINGER.initial_angles, "the return spring holds the finger on its rest stop"
+    assert state.positions[0] == FINGER.initial_angles[0], "the return spring holds the finger on its rest stop"
+    assert np.allclose(state.positions, FINGER.initial_angles, rtol=0.0, atol=1e-14), "the rods close at rest"
     assert state.velocities == (0.0, 0.0, 0.0) and state.rod_force == 0.0 and not state.in_contact
 
 
@@ -66,7 +68,7 @@ def test_static_grip_balances_rod_torque_and_fingertip_force_by_virtual_work() -
     assert math.isclose(rod_torque, expected, rel_tol=5e-3), (
         "virtual work: F_rod ds = F_tip . dx_tip + spring work at a static grip"
     )
-    jc_sum = float(np.dot(FINGER.coupling_ratios, s.efforts))
+    jc_sum = float(np.dot(kin.pose(q1)[1], s.efforts))
     assert math.isclose(jc_sum, rod_torque, rel_tol=5e-3), "the rods' joint torques add up to the drive-rod torque"
 
 
@@ -128,3 +130,64 @@ def test_state_reports_one_entry_per_joint() -> None:
     s = FingerSide(FINGER, object_for(FINGER)).advance(1e-3, 1e-4, 0.0)
     assert s.joint_names == ("mcp", "pip", "dip")
     assert len(s.positions) == len(s.velocities) == len(s.efforts) == 3
+
+
+def test_rod_joint_torques_are_the_transposed_jacobian_times_the_contact_force() -> None:
+    """Virtual work per joint at a static grip through the four-bars: the torques the rods deliver balance the
+    contact force through the fingertip Jacobian and the return springs:
+    ``tau_rods = J_tip^T F_on_object - tau_spring``."""
+    side = _settle_in_contact(0.0035)
+    s = side.state
+    q = np.asarray(s.positions)
+    jacobian = tip_jacobian(FINGER.link_lengths, q)  # planar d tip / dq (2 x n)
+    expected = jacobian.T @ np.asarray(s.contact_force[:2]) - return_spring_torque(FINGER, q)
+    assert np.allclose(s.efforts, expected, rtol=5e-3, atol=1e-5), f"tau = J^T F: {s.efforts} vs {expected}"
+
+
+def test_drive_rod_power_is_the_finger_energy_rate() -> None:
+    """Frictionless four-bar finger pulled closed by the rod: the work the drive end does, integral of
+    ``F_rod v_drive dt``, is the change of kinetic + spring + rod energy (power balance through the rods)."""
+    finger = replace(FINGER, rod_damping=0.0, joint_damping=(0.0,) * 3, joint_friction=(0.0,) * 3)
+    side = FingerSide(finger, object_preset("rigid", position=(1.0, 1.0, 0.0)))
+    e0 = side.energy()
+    v, h = 0.02, 1e-4
+    work, x, force = 0.0, 0.0, side.state.rod_force
+    for _ in range(3000):
+        s = side.advance(h, x, v)
+        x += v * h
+        work += 0.5 * (force + s.rod_force) * v * h
+        force = s.rod_force
+    assert s.positions[0] > FINGER.initial_angles[0] + 0.3, "the finger really closed"
+    assert math.isclose(side.energy() - e0, work, rel_tol=2e-3), f"dE = {side.energy() - e0:.6f} J, W = {work:.6f} J"
+
+
+def _creep_settled(g: float, stiffness: float, x_drive: float) -> FingerSide:
+    obj = object_preset("padded_creep", relaxation_fraction=g, contact_stiffness=stiffness, friction_coefficient=0.0)
+    side = FingerSide(FINGER, obj)
+    for _ in range(600):
+        side.advance(1e-3, x_drive, 0.0)
+    return side
+
+
+def test_hold_on_the_brake_loses_grip_as_the_pad_relaxes() -> None:
+    """Drive end held (the brake) on a viscoelastic pad (g 0.1, tau 2 s): the force relaxes over 10 s the way a
+    standard linear solid in series with the finger's own compliance does, ``F(t) = F_inf + (F_0 - F_inf)
+    exp(-t/tau')``, with ``F_inf/F_0`` from elastic runs at the relaxed stiffness and
+    ``tau' = tau (F_inf/F_0)/(1 - g)``."""
+    x = 0.0020
+    pad = object_preset("padded_creep", friction_coefficient=0.0)  # no stiction: the normal law alone
+    g, k, tau = pad.relaxation_fraction, pad.contact_stiffness, pad.relaxation_time
+    instant = _creep_settled(0.0, k, x)
+    relaxed = _creep_settled(0.0, (1.0 - g) * k, x)
+    f0, f_inf = instant.state.normal_force, relaxed.state.normal_force
+    assert 10.0 < f0 < 40.0, "a grasp-sized squeeze"
+    side = FingerSide(FINGER, pad)
+    side.reset(q1=instant.state.positions[0], x_drive=x)
+    forces = [side.advance(1e-3, x, 0.0).normal_force for _ in range(10_000)]
+    ratio = f_inf / f0
+    tau_eff = tau * ratio / (1.0 - g)
+    for t in (1.0, 3.0, 10.0):
+        predicted = f_inf + (f0 - f_inf) * math.exp(-t / tau_eff)
+        assert math.isclose(forces[round(t * 1e3) - 1], predicted, rel_tol=1e-3), f"F({t} s) vs series SLS"
+    assert forces[-1] < 0.98 * f0, f"the 10 s brake hold loses {1 - forces[-1] / f0:.1%} > 2 % on a creeping pad"
+    assert side.state.object_relaxation > 0.0, "the relaxation lives in the integrator state"

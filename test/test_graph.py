@@ -95,7 +95,7 @@ def common(a: dict[float, Any], b: dict[float, Any]) -> list[float]:
 def test_contract_topics_are_present_with_their_types(runs: dict[str, Observed]) -> None:
     topics = runs["multi_a"].topics
     for name, msgtype in CONTRACT_TYPES.items():
-        assert name in topics, f"{name} is part of CONTRACT.md and must exist while the graph runs"
+        assert name in topics, f"{name} is part of docs/interface.md and must exist while the graph runs"
         assert msgtype in topics[name], f"{name} must carry {msgtype}, not {topics[name]}"
 
 

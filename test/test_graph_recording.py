@@ -8,12 +8,14 @@ import pytest
 
 from prosthesis_stack.bags.golden import record_scenario
 from prosthesis_stack.bags.reader import open_bag
-from prosthesis_stack.bags.topics import CONTROLLER_STEP_TOPICS, PLANT_STEP_TOPICS
 from prosthesis_stack.graph import GraphSpec, node_launches
 from prosthesis_stack.reference import Scenario
+from prosthesis_stack.registry import step_topics
 
 NS = "/finger"
 STEP = 1_000_000  # ns
+PLANT_STEP_TOPICS = step_topics("plant")
+CONTROLLER_STEP_TOPICS = step_topics("controller")
 STAMPED = [f"{NS}/{t}" for t in (*PLANT_STEP_TOPICS, "motor/command")]
 UNSTAMPED = [f"{NS}/{t}" for t in CONTROLLER_STEP_TOPICS if t != "motor/command"]
 FRAMES = {"motor/joint_states": "motor_shaft", "motor/phases": "motor_shaft", "motor/driver": "motor_shaft",
@@ -54,7 +56,7 @@ def check_complete(bag: Path, duration: float, storage: str) -> dict[str, int]:
         assert sorted(times[topic]) == expected, f"{topic}: {counts.get(topic)} messages for {steps} steps"
     assert header_stamps == expected  # bag time is the header stamp: deterministic bags
     assert frames == {f"{NS}/{t}": FRAMES[t] for t in (*PLANT_STEP_TOPICS, "motor/command")}, (
-        "CONTRACT.md: frame_id is set on every stamped message")
+        "docs/interface.md: frame_id is set on every stamped message")
     # the one grasp command is recorded at the step the commander sent it in
     assert times[f"{NS}/grasp/command"] == [50 * STEP]
     return counts

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from prosthesis_base.config import node_params, read_params_file
 from prosthesis_base.errors import ParameterError
-from prosthesis_base.params import from_mapping, to_mapping
+from prosthesis_base.params import from_mapping, specs
 from prosthesis_control.force_law import StiffnessEstimator, squeeze_rate
 from prosthesis_control.grasp import GraspController, GraspInputs, GraspParams, GraspState
 from prosthesis_control.stall import StallMonitor
@@ -55,15 +55,15 @@ def test_defaults_match_the_contract_names_and_ranges() -> None:
     p = GraspParams()
     assert p.max_grip_force >= 60.0, "the grip limit must admit the required 60 N maximum grip"
     assert 1.0 <= p.contact_threshold <= 1.5, "contact threshold near Romano et al.'s 1.2 N, above sensor range_min"
-    assert 4.0 <= p.close_speed / (2 * math.pi) <= 5.0, "closing at 4-5 motor rev/s"
+    assert 6.0 <= p.close_speed / (2 * math.pi) <= 7.0, "closing at 6-7 motor rev/s (70:1 gear, 6 mm pulley)"
     assert p.brake_engage_wait >= 0.025, "the brake needs its 15-30 ms engage time before the motor may let go"
     assert p.sensor_timeout == 0.05
 
 
 def test_yaml_defaults_equal_dataclass_defaults() -> None:
     section = node_params(read_params_file(CONFIG), "grasp_controller")
-    assert section == to_mapping(GraspParams()), "config/grasp.yaml must repeat the dataclass defaults exactly"
-    assert from_mapping(GraspParams, section) == GraspParams()
+    assert set(section) == set(specs(GraspParams)), "config/grasp.yaml lists every controller parameter"
+    assert from_mapping(GraspParams, section) == GraspParams(), "config/grasp.yaml repeats the dataclass defaults"
 
 
 @pytest.mark.parametrize(
@@ -199,6 +199,32 @@ def test_slip_while_holding_regrips_to_target_plus_margin() -> None:
     assert plant.fights == 0 and plant.drops == 0, "re-grip sequencing: motor on, then brake off, then squeeze"
 
 
+def test_creep_below_the_hold_band_resqueezes_with_the_motor_on_only_meanwhile() -> None:
+    """A relaxing object: the force held on the brake sinks 0.5 N/s. Below ``target (1 - hold_band)`` for
+    ``hold_band_time`` the controller re-squeezes to the target (not a slip, no margin), through the unlock
+    sequence, and brakes again with the motor off."""
+    controller, plant, trace = grasp(20.0)
+    start = len(trace.time)
+    for _ in range(400):  # 4 s in 10 ms slices
+        plant.contact_angle += 0.5 * 0.01 / plant.stiffness
+        run(controller, plant, 0.01, trace)
+    diag = trace.commands[-1].diagnostics
+    assert diag.resqueezes >= 2 and diag.slips == 0, f"creep re-squeezes, it is not a slip: {diag}"
+    band = 20.0 * (1.0 - controller.params.hold_band)
+    assert min(trace.true_force[start:]) >= band - 0.5 * 0.1 - 0.2, "the grip never sinks far below the band"
+    for i in range(start, len(trace.time)):
+        if trace.motor_enabled[i]:
+            assert trace.state[i] is S.SQUEEZING, "the motor is on only while it re-squeezes"
+    assert plant.fights == 0 and plant.drops == 0, "unlock sequence: motor on, then brake off; lock: brake, then off"
+    assert trace.current() is S.HOLDING or trace.state[-1] is S.SQUEEZING
+
+
+def test_hold_band_must_be_inside_the_slip_threshold() -> None:
+    with pytest.raises(ParameterError) as err:
+        GraspParams(hold_band=0.2)
+    assert err.value.name == "hold_band"
+
+
 def test_new_target_while_holding_resqueezes() -> None:
     controller, plant, trace = grasp(20.0)
     controller.set_target(35.0)
@@ -246,7 +272,7 @@ def test_stall_while_closing_faults() -> None:
 
 def test_no_contact_before_max_travel_faults() -> None:
     controller = GraspController()
-    plant = Surrogate(stiffness=20.0, contact_angle=50.0)  # nothing to grasp
+    plant = Surrogate(stiffness=20.0, contact_angle=controller.params.max_motor_angle + 10.0)  # nothing to grasp
     run(controller, plant, 0.05)
     controller.set_target(20.0)
     trace = run_until(controller, plant, S.FAULT, 2.0)

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import brentq
 
 from prosthesis_base.errors import ParameterError
+from prosthesis_base.params import replace
+from prosthesis_sim.models.contact import penetration
 from prosthesis_sim.models.kinematics import (
     FingerKinematics,
     FingerParams,
+    FourBar,
     chain_points_3d,
     forward_kinematics,
     radius_vector,
@@ -112,6 +117,7 @@ def test_four_phalanx_finger_of_fig4_is_supported() -> None:
         initial_angles=(0.3, 0.3, 0.3, 0.3),
         joint_lower=(0.0,) * 4,
         joint_upper=(1.5,) * 4,
+        coupling_law="linear",
         coupling_ratios=(1.0, 1.0, 1.0, 0.7),
         return_spring_stiffness=(0.01,) * 4,
         return_spring_preload=(0.01,) * 4,
@@ -125,7 +131,9 @@ def test_four_phalanx_finger_of_fig4_is_supported() -> None:
     ("change", "name"),
     [
         ({"link_lengths": (0.045, 0.025)}, "link_lengths"),
-        ({"coupling_ratios": (0.5, 1.0, 1.0)}, "coupling_ratios"),
+        ({"coupling_law": "linear", "coupling_ratios": (0.5, 1.0, 1.0)}, "coupling_ratios"),
+        ({"four_bar_lever_radius": (0.006,)}, "four_bar_lever_radius"),
+        ({"four_bar_lever_angle": (-60 * math.pi / 180, -164 * math.pi / 180)}, "four_bar_lever_angle"),
         ({"initial_angles": (2.0, 0.3, 0.3)}, "initial_angles"),
         ({"crank_radius": -0.01}, "crank_radius"),
     ],
@@ -166,6 +174,7 @@ def joint_ranges(draw: st.DrawFn) -> FingerParams:
         initial_angles=tuple(q0),
         joint_lower=tuple(lower),
         joint_upper=tuple(upper),
+        coupling_law="linear",
         coupling_ratios=tuple(coupling),
         return_spring_stiffness=(0.01,) * n,
         return_spring_preload=(0.01,) * n,
@@ -186,3 +195,122 @@ def test_mcp_range_is_where_the_first_coupled_joint_reaches_a_limit(p: FingerPar
     assert np.all(q_top <= upper + 1e-12), f"every joint within its upper limit at q1_max: {q_top - upper}"
     assert np.isclose(q_top, upper, rtol=0.0, atol=1e-12).any(), "and one joint on it (q1_max is not too small)"
     assert np.all(kin.joint_angles(kin.q1_min) >= lower), "the rest pose respects the lower limits"
+
+
+# --- the coupling rods as closed four-bars (issue 18.1) --------------------------------------------------------
+
+FOUR_BAR = FingerParams()  # the default finger: four-bar coupling rods
+
+
+def _closure_residual(rod: FourBar, q_in: float, q_out: float) -> float:
+    """|P_c - P_a| - rod length in the ground link's frame, written out independently of FourBar.solve."""
+    theta_a = rod.anchor_angle - q_in
+    theta_c = rod.lever_angle + q_out
+    ax, ay = rod.anchor_radius * math.cos(theta_a), rod.anchor_radius * math.sin(theta_a)
+    cx, cy = rod.ground + rod.lever_radius * math.cos(theta_c), rod.lever_radius * math.sin(theta_c)
+    return math.hypot(cx - ax, cy - ay) - rod.rod_length
+
+
+def test_four_bar_closed_form_matches_a_numerical_loop_closure() -> None:
+    kin = FingerKinematics(FOUR_BAR)
+    for q1 in np.linspace(kin.q1_min, kin.q1_max, 25):
+        q = kin.joint_angles(float(q1))
+        for k, rod in enumerate(kin.rods, start=1):
+            guess = q[k]
+            q_in = float(q[k - 1])
+            root = brentq(lambda x, rod=rod, q_in=q_in: _closure_residual(rod, q_in, x), guess - 0.3, guess + 0.3,
+                          xtol=1e-15)
+            assert math.isclose(q[k], root, abs_tol=1e-12), (
+                f"closed-form four-bar angle vs scipy root of |P_c - P_a| = b at mcp {math.degrees(q1):.1f} deg"
+            )
+
+
+def test_four_bar_jacobian_and_its_rate_match_finite_differences() -> None:
+    kin = FingerKinematics(FOUR_BAR)
+    h = 1e-5
+    for q1 in np.linspace(kin.q1_min + 0.01, kin.q1_max - 0.01, 12):
+        jac, rate = (np.asarray(x) for x in kin.pose(float(q1))[1:3])
+        up, down = kin.pose(float(q1) + h), kin.pose(float(q1) - h)
+        fd_jac = (np.asarray(up[0]) - np.asarray(down[0])) / (2 * h)
+        fd_rate = (np.asarray(up[1]) - np.asarray(down[1])) / (2 * h)
+        assert np.allclose(jac, fd_jac, rtol=0.0, atol=1e-9), "J = dq/dq1 of the four-bar chain"
+        assert np.allclose(rate, fd_rate, rtol=0.0, atol=1e-6), "dJ/dq1 (the bias term's d/dt of the Jacobian)"
+        tip_fd = (up[6] - down[6]) / (2 * h)
+        assert abs(kin.pose(float(q1))[7] - tip_fd) < 1e-9, "fingertip rate d tip/dq1 = J_tip J"
+
+
+def test_four_bar_coupling_ratio_changes_with_the_angle() -> None:
+    kin = FingerKinematics(FOUR_BAR)
+    ratios = np.array([kin.pose(float(q1))[1] for q1 in np.linspace(kin.q1_min, kin.q1_max, 30)])
+    pip, dip = ratios[:, 1], ratios[:, 2] / ratios[:, 1]
+    assert np.ptp(pip) > 0.05 and np.ptp(dip) > 0.05, "a rod-coupled finger's ratio is not a constant"
+    assert pip.min() > 0.9 and pip.max() < 1.3 and dip.min() > 0.55 and dip.max() < 0.85, (
+        f"index-finger-like coupling: pip/mcp {pip.min():.2f}-{pip.max():.2f}, dip/pip {dip.min():.2f}-{dip.max():.2f}"
+    )
+
+
+def test_linear_coupling_is_the_small_motion_limit_of_the_four_bar() -> None:
+    """The linear law with the four-bar's ratios at rest is its first-order expansion: the difference in joint
+    angles shrinks as the square of the MCP motion (halving the motion quarters it)."""
+    kin = FingerKinematics(FOUR_BAR)
+    ratios = tuple(kin.pose(kin.q1_min)[1])
+    linear = FingerKinematics(replace(FOUR_BAR, coupling_law="linear", coupling_ratios=ratios))
+    errors = []
+    for dq in (0.08, 0.04, 0.02, 0.01):
+        q1 = kin.q1_min + dq
+        errors.append(float(np.max(np.abs(kin.joint_angles(q1) - linear.joint_angles(q1)))))
+    for big, small in itertools.pairwise(errors):
+        assert 3.5 < big / small < 4.5, f"second-order agreement: errors {errors}"
+    assert errors[-1] < 1e-4
+
+
+def test_fingertip_path_and_contact_point_change_with_the_rod_geometry() -> None:
+    from prosthesis_sim.models.finger import object_for
+
+    obj = object_for(FOUR_BAR)
+    kin = FingerKinematics(FOUR_BAR)
+    ratios = tuple(kin.pose(kin.q1_min)[1])
+    variants = {
+        "four_bar": kin,
+        "linear": FingerKinematics(replace(FOUR_BAR, coupling_law="linear", coupling_ratios=ratios)),
+        "anchor 5 mm": FingerKinematics(replace(FOUR_BAR, four_bar_anchor_radius=(0.005, 0.004))),
+        "lever -150 deg": FingerKinematics(replace(FOUR_BAR, four_bar_lever_angle=(-150 * math.pi / 180,) * 2)),
+    }
+    contact = {}
+    for name, k in variants.items():
+        def depth(q1: float, k: FingerKinematics = k) -> float:
+            tip = k.fingertip(q1)
+            return penetration(obj, (float(tip[0]), float(tip[1]), 0.0), FOUR_BAR.pad_radius)[0]
+
+        grid = np.linspace(k.q1_min, k.q1_max, 200)
+        first = next(i for i, q in enumerate(grid) if depth(float(q)) > 0.0)
+        q1c = brentq(depth, float(grid[first - 1]), float(grid[first]))
+        normal = penetration(obj, tuple(k.fingertip(q1c)), FOUR_BAR.pad_radius)[1]
+        contact[name] = (q1c, math.degrees(math.atan2(normal[1], normal[0])))
+    path = np.array([kin.fingertip(q) - variants["linear"].fingertip(q) for q in np.linspace(kin.q1_min, 1.4, 20)])
+    assert np.max(np.linalg.norm(path, axis=1)) > 1e-3, "the four-bar's fingertip path departs from the linear law's"
+    for name in ("anchor 5 mm", "lever -150 deg"):
+        assert abs(contact[name][1] - contact["four_bar"][1]) > 1.0, (
+            f"the contact point on the cylinder [deg around it] moves with the rod geometry: {contact}"
+        )
+
+
+def test_paper_pulley_transmission_has_no_dead_centre_and_the_crank_decides_the_verdict() -> None:
+    """Issue 13.3: with the paper's constant lever (dl = r1 dphi) a straight finger moves like any other, so the
+    15-25 deg claim has no dead zone to improve on; the slider-crank's dead centre at 0 deg is what makes small
+    initial angles bad. The study runs and states a verdict for both."""
+    from prosthesis_sim.design.angles import studies, verdict
+    from prosthesis_sim.models.finger import object_for
+
+    finger = FingerParams()
+    results = studies(finger, object_for(finger), [0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0], 1e-3)
+    assert set(results) == {"slider_crank", "pulley"}
+    pulley = {round(r.initial_angle_deg): r.dead_zone for r in results["pulley"]}
+    crank = {round(r.initial_angle_deg): r.dead_zone for r in results["slider_crank"]}
+    assert math.isfinite(pulley[0]) and math.isinf(crank[0]), "only the crank locks at a straight finger"
+    assert pulley[0] <= min(pulley.values()) + 1e-12, "with a constant lever the straight finger is no dead zone"
+    assert crank[5] > 1.4 * crank[20], "the crank's lever r_c sin q1 makes 5 deg a dead zone"
+    kin = FingerKinematics(replace(finger, transmission="pulley"))
+    assert kin.rod_lever(kin.q1_min) == finger.crank_radius == kin.rod_lever(kin.q1_max), "dl = r1 dphi"
+    for rows in results.values():
+        assert "15-25" in verdict(rows)[1]

@@ -41,3 +41,26 @@ def test_the_physics_and_control_core_never_imports_rclpy() -> None:
              if str(p.relative_to(ROOT)).startswith(PURE)
              for m in _imports(p) if m.split(".")[0] in {"rclpy", "rosbags"} or m.endswith("_msgs.msg")]
     assert not wrong, "the core must run without ROS:\n" + "\n".join(wrong)
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _imported_modules(path: Path, known: set[str]) -> set[str]:
+    """The project modules ``path`` imports, ``from package import module`` included."""
+    found = set(_imports(path))
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found |= {f"{node.module}.{alias.name}" for alias in node.names} & known
+    return found
+
+
+def test_no_two_modules_import_each_other() -> None:
+    """Counting imports inside functions too: a module pair that imports both ways has no direction."""
+    known = {_module_name(p) for p in _sources()}
+    imports = {_module_name(p): _imported_modules(p, known) for p in _sources()}
+    mutual = sorted({tuple(sorted((a, b))) for a, deps in imports.items() for b in deps
+                     if b != a and b in imports and a in imports[b]})
+    assert not mutual, "modules importing each other:\n" + "\n".join(f"{a} <-> {b}" for a, b in mutual)

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from scipy import signal
 
+from prosthesis_base.params import replace
 from prosthesis_sim.design import tf as tf_cli
 from prosthesis_sim.models import linear
 from prosthesis_sim.models.stepper import stepper_preset
@@ -18,22 +19,31 @@ def test_small_oscillation_frequency_matches_linear_model_within_one_percent() -
     motor, driver = stepper_preset("nema17_17hs4401")
     t, theta, _step, t_switch = linear.nonlinear_step_response(motor, driver, duration=0.03)
     wd_nonlinear, _ = linear.ringing(t, theta, start=t_switch + 5 * driver.current_loop_time_constant)
-    lin = linear.modal(linear.current_driven_tf(motor, driver.current_limit))
+    lin = linear.modal(linear.current_loop_tf(linear.linearizable(motor), driver))
     wd_linear = lin.natural_frequency * math.sqrt(1 - lin.damping_ratio ** 2)
     assert wd_nonlinear == pytest.approx(wd_linear, rel=0.01), (
-        "for small angles the magnet is the spring K = Km I Nr (+ detent): ringing at sqrt(K/J)")
+        "for small angles the magnet is the spring K = Km I Nr (+ detent): ringing at sqrt(K/J), shifted a little "
+        "by the current loop's lag and electrical damping")
 
 
-def test_nemas_ringing_is_near_the_catalogue_306_hz() -> None:
+def test_stiffness_is_magnetic_plus_detent_and_both_are_labelled() -> None:
     motor, driver = stepper_preset("nema17_17hs4401")
-    no_detent = linear.natural_frequency(motor.__class__(**{**motor.__dict__, "detent_torque": 0.0}),
-                                         driver.current_limit)
-    assert no_detent / (2 * math.pi) == pytest.approx(306, rel=0.02), "sqrt(Km I Nr / J) = 306 Hz at 1.5 A"
+    i = driver.current_limit
+    assert linear.magnetic_stiffness(motor, i) == pytest.approx(motor.torque_constant * i * motor.rotor_teeth)
+    assert linear.holding_stiffness(motor, i) == pytest.approx(
+        linear.magnetic_stiffness(motor, i) + 4 * motor.rotor_teeth * motor.detent_torque), (
+        "at a full step the detent -T_d sin(4 Nr theta) adds 4 Nr T_d to the magnetic spring")
+    assert linear.natural_frequency(motor, i, detent=False) == pytest.approx(
+        math.sqrt(motor.torque_constant * i * motor.rotor_teeth / motor.rotor_inertia))
+    lines = tf_cli.stiffness_lines(motor, driver)
+    k_m, k_all = linear.magnetic_stiffness(motor, i), linear.holding_stiffness(motor, i)
+    assert f"magnetic only Km*I*Nr = {k_m:.4g} N*m/rad" in lines[0]
+    assert f"magnetic + detent Km*I*Nr + 4*Nr*Td = {k_all:.4g} N*m/rad" in lines[0]
 
 
 def test_frequency_response_of_nonlinear_model_matches_linear() -> None:
     motor, driver = stepper_preset("pm48")
-    model = linear.load_tf(motor, driver.current_limit)
+    model = linear.current_loop_load_tf(linear.linearizable(motor), driver)
     wn = linear.natural_frequency(motor, driver.current_limit) / (2 * math.pi)
     for f, gain, phase in linear.nonlinear_frequency_response(motor, driver, [wn / 3, wn * 2]):
         _, h = signal.freqresp(model, [2 * math.pi * f])
@@ -66,3 +76,43 @@ def test_design_tf_writes_the_comparison_png(tmp_path: Path, capsys: pytest.Capt
     text = capsys.readouterr().out
     assert out.stat().st_size > 10_000, "a Bode + step comparison plot is written"
     assert "s - 1" in text and "UNSTABLE" in text and "damping ratio" in text
+
+
+@pytest.mark.parametrize("compensation", [0.0, 0.5, 1.0])
+def test_free_ringing_damping_follows_the_back_emf_compensation(compensation: float) -> None:
+    motor, driver = stepper_preset("nema17_17hs4401")
+    driver = replace(driver, back_emf_compensation=compensation)
+    t, theta, _step, t_switch = linear.nonlinear_step_response(motor, driver, duration=0.04)
+    _, zeta = linear.ringing(t, theta, start=t_switch + 5 * driver.current_loop_time_constant)
+    model = linear.modal(linear.current_loop_tf(linear.linearizable(motor), driver))
+    assert zeta == pytest.approx(model.damping_ratio, rel=0.06), (
+        "free ringing after a micro-step decays with D + (1 - c) Km^2/(R + L/tau): the electrical damping of a "
+        "regulator without back-EMF feed-forward")
+    ideal = linear.modal(linear.current_driven_tf(motor, driver.current_limit)).damping_ratio
+    if compensation == 0.0:
+        assert zeta > 1.8 * ideal, "an uncompensated chopper damps the ringing far more than an ideal current source"
+
+
+def test_design_tf_prints_the_back_emf_sign_error_with_numbers() -> None:
+    motor, driver = stepper_preset("nema17_17hs4401")
+    code, paper, e_in = tf_cli.back_emf_sign_residuals(motor, driver)
+    assert abs(code) < 0.005 * e_in, "with the consistent sign the energy balance closes"
+    assert paper < -0.1 * e_in, "with eq. (1)'s sign the back-EMF power is minus the magnet's work: -2 W_em"
+    text = "\n".join(tf_cli.back_emf_lines(motor, driver))
+    assert "e_A = +Km*w*sin(p theta)" in text and f"{code:.3g} J" in text and f"{paper:.4g} J" in text
+
+
+def test_readme_and_docs_quote_the_computed_stiffness() -> None:
+    from prosthesis_base.config import config_dir
+
+    motor, driver = stepper_preset("nema17_17hs4401")
+    i = driver.current_limit
+    magnetic = f"{linear.magnetic_stiffness(motor, i):.1f} N·m/rad magnetic only"
+    f_magnetic = f"({linear.natural_frequency(motor, i, detent=False) / (2 * math.pi):.0f} Hz)"
+    total = f"{linear.holding_stiffness(motor, i):.1f} N·m/rad magnetic + detent"
+    f_total = f"({linear.natural_frequency(motor, i) / (2 * math.pi):.0f} Hz)"
+    root = config_dir().parent
+    for page in ("README.md", "docs/fidelity.md"):
+        text = " ".join((root / page).read_text().split())
+        for quoted in (f"{magnetic} {f_magnetic}", f"{total} {f_total}"):
+            assert quoted in text, f"{page} must quote the computed stiffness, labelled: {quoted!r}"

@@ -299,3 +299,34 @@ def test_grasp_controller_node_follows_the_controller_core(context: Context) -> 
     brake_commands = [m.data for m in h.received["brake/command"]]
     assert brake_commands[-1] == expected[-1][1].brake_engaged, "brake/command carries the controller's decision"
     assert math.isclose(expected[-1][1].force_target, 20.0), "the grasp/command target reached the controller"
+
+
+def test_grasp_controller_node_tells_the_controller_when_the_sensor_saturates(context: Context) -> None:
+    """A reading at the sensor's full scale (``range_max``, 15 N here) reaches the controller as saturated, though
+    the reading alone says only '15 N': the controller counts every such sample."""
+    node = GraspControllerNode(namespace=NS, context=context,
+                               parameter_overrides=lockstep(input_timeout=0.2, range_max=15.0))
+    h = Harness(context, node, {"motor/command": JointState}, acknowledge=("motor/enable", "brake/command"))
+    driver_state = JointState(name=["commanded", "load_angle", "lost_steps"], position=[0.0, 0.0, 0.0],
+                              velocity=[0.0] * 3, effort=[0.0] * 3)
+    h.start({"fingertip/wrench": wrench_z(), "motor/joint_states": joint("motor", 0.0),
+             "motor/driver": driver_state, "brake/state": wrench_z(torque=0.0)})
+    h.command("grasp/command", Float64(data=20.0))
+    for _ in range(10):
+        h.step({"fingertip/wrench": wrench_z(15.0), "motor/joint_states": joint("motor", 1.0),
+                "motor/driver": driver_state, "brake/state": wrench_z(torque=0.0)})
+    assert node.last is not None
+    assert node.last.diagnostics.saturated_samples == 10, "each of the 10 readings at full scale"
+
+
+def test_grasp_controller_node_runs_the_controller_its_parameter_names(context: Context) -> None:
+    from prosthesis_control.motor_hold import MotorHoldController
+
+    node = GraspControllerNode(namespace=NS, context=context, parameter_overrides=lockstep(controller="motor_hold"))
+    try:
+        assert type(node.controller) is MotorHoldController
+        (result,) = node.set_parameters([Parameter("controller", value="grasp")])
+        assert not result.successful, "the controller is chosen once, at start-up (read-only)"
+        assert node.describe_parameter("controller").read_only
+    finally:
+        node.destroy_node()

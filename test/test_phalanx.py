@@ -11,7 +11,7 @@ import pytest
 from prosthesis_base.params import replace
 from prosthesis_sim.models.contact import object_preset
 from prosthesis_sim.models.finger import FingerSide
-from prosthesis_sim.models.kinematics import FingerParams
+from prosthesis_sim.models.kinematics import FingerKinematics, FingerParams
 from prosthesis_sim.models.phalanx import (
     ReducedFinger,
     angular_coupling_matrix,
@@ -37,13 +37,14 @@ FOUR = FingerParams(
     initial_angles=(0.3, 0.3, 0.3, 0.3),
     joint_lower=(0.0,) * 4,
     joint_upper=(1.5,) * 4,
+    coupling_law="linear",
     coupling_ratios=(1.0, 0.8, 1.2, 0.7),
     return_spring_stiffness=(0.01, 0.008, 0.006, 0.004),
     return_spring_preload=(0.01, 0.008, 0.006, 0.004),
     joint_damping=(1e-4,) * 4,
     joint_friction=(1e-3,) * 4,
 )
-BOTH = pytest.mark.parametrize("params", [PARAMS, FOUR], ids=["3 phalanges", "4 phalanges"])
+BOTH = pytest.mark.parametrize("params", [PARAMS, FOUR], ids=["3 phalanges, four-bars", "4 phalanges, linear"])
 FAR = object_preset("rigid", position=(1.0, 1.0, 0.0))  # out of reach: no contact, the finger swings freely
 
 
@@ -119,31 +120,32 @@ def test_full_inverse_dynamics_is_mass_times_acceleration_plus_bias(params: Fing
 @BOTH
 def test_reduced_mass_is_jc_transpose_m_jc(params: FingerParams) -> None:
     links = links_from_params(params)
-    red = ReducedFinger(params)
-    jc = np.asarray(params.coupling_ratios)
-    for q1 in RNG.uniform(0.35, 1.5, 8):
-        q = np.asarray(params.initial_angles) + jc * (q1 - params.initial_angles[0])
-        expected = jc @ mass_matrix_3d(links, q) @ jc
-        assert math.isclose(red.mass(q1), expected, rel_tol=1e-9), "M_red = Jc^T M Jc"
+    kin = FingerKinematics(params)
+    for q1 in RNG.uniform(kin.q1_min, kin.q1_max, 8):
+        pose = kin.pose(q1)
+        q, jac, jac_rate = (np.asarray(x) for x in pose[:3])
+        mass, dmass = pose[10], pose[11]
+        expected = jac @ mass_matrix_3d(links, q) @ jac
+        assert math.isclose(mass, expected, rel_tol=1e-9), "M_red = J^T M J"
         qd1 = 3.0
-        bias = jc @ bias_planar(links, q, jc * qd1)
-        assert math.isclose(0.5 * red.mass_derivative(q1) * qd1**2, bias, rel_tol=1e-9, abs_tol=1e-15), (
-            "reduced bias Jc^T C(q, Jc qd1) = 0.5 dM_red/dq1 qd1^2 for a constant coupling Jacobian"
+        bias = jac @ (mass_matrix_planar(links, q) @ jac_rate * qd1**2 + bias_planar(links, q, jac * qd1))
+        assert math.isclose(0.5 * dmass * qd1**2, bias, rel_tol=1e-9, abs_tol=1e-15), (
+            "reduced bias J^T (M dJ/dq1 qd1^2 + C(q, J qd1)) = 0.5 dM_red/dq1 qd1^2"
         )
 
 
 @BOTH
 def test_reduced_gravity_is_jc_transpose_gravity_torque(params: FingerParams) -> None:
     p = replace(params, gravity=(0.0, -9.81, 0.0))
-    red = ReducedFinger(p)
-    jc = np.asarray(p.coupling_ratios)
+    kin = FingerKinematics(p)
+    red = ReducedFinger(kin)
     q1 = 0.8
-    q = np.asarray(p.initial_angles) + jc * (q1 - p.initial_angles[0])
+    q, jac, _, links, omega = kin.pose(q1)[:5]
     gtorque = bias_planar(links_from_params(p), q, np.zeros(p.n_joints), p.gravity)
-    assert math.isclose(red.gravity_force(q1), -(jc @ gtorque), rel_tol=1e-9), "Q_g = -Jc^T G"
+    assert math.isclose(red.gravity_force(links, omega), -(np.asarray(jac) @ gtorque), rel_tol=1e-9), "Q_g = -J^T G"
     h = 1e-6
-    fd = -(red.gravity_potential(q1 + h) - red.gravity_potential(q1 - h)) / (2 * h)
-    assert math.isclose(red.gravity_force(q1), fd, rel_tol=1e-6), "gravity force derives from its potential"
+    fd = -(red.gravity_potential(kin.pose(q1 + h)[3]) - red.gravity_potential(kin.pose(q1 - h)[3])) / (2 * h)
+    assert math.isclose(red.gravity_force(links, omega), fd, rel_tol=1e-6), "gravity force derives from its potential"
 
 
 def test_return_spring_opens_the_finger_toward_rest() -> None:
@@ -166,20 +168,21 @@ def test_integrator_acceleration_satisfies_the_eq7_9_inverse_dynamics(params: Fi
     side = FingerSide(p, FAR)
     kin = side.kinematics
     links = links_from_params(p)
-    jc = kin.coupling_jacobian()
     for _ in range(10):
         q1 = RNG.uniform(kin.q1_min + 0.05, kin.q1_max - 0.05)
         w = RNG.choice([-1.0, 1.0]) * RNG.uniform(5.0, 20.0)  # |qd| >> friction_velocity: tanh saturated
         x0 = kin.rod_displacement(q1) + RNG.uniform(-2e-4, 2e-4)
-        _, qdd1, _, normal, rod = side._rhs(0.0, q1, w, 0.0, x0, 0.0)  # the integrator's own right-hand side
+        # the integrator's own right-hand side
+        _, qdd1, _, _, normal, _, rod = side._kernel.evaluate(0.0, q1, w, 0.0, 0.0, x0, 0.0, FAR.center,
+                                                              (0.0, 0.0, 0.0))[:7]
         assert normal == 0.0, "out of reach of the object"
-        q = kin.joint_angles(q1)
-        lhs = jc @ inverse_dynamics_3d(links, q, jc * w, jc * qdd1, p.gravity)
+        q, jc, jc_rate = (np.asarray(x) for x in kin.pose(q1)[:3])
+        lhs = jc @ inverse_dynamics_3d(links, q, jc * w, jc * qdd1 + jc_rate * w * w, p.gravity)
         applied = rod * kin.rod_lever(q1) + jc @ (return_spring_torque(p, q) + joint_friction_torque(p, jc * w))
-        bias = jc @ inverse_dynamics_3d(links, q, jc * w, np.zeros_like(jc), p.gravity)
+        bias = jc @ inverse_dynamics_3d(links, q, jc * w, jc_rate * w * w, p.gravity)
         scale = abs(rod * kin.rod_lever(q1)) + abs(bias)
         assert math.isclose(lhs, applied, abs_tol=1e-9 * scale), (
-            f"reduced finger vs eq. 7-9 at q1={q1:.3f}, qd1={w:.1f}: {lhs:.6e} != {applied:.6e}"
+            f"reduced finger (tabulated pose) vs eq. 7-9 at q1={q1:.3f}, qd1={w:.1f}: {lhs:.6e} != {applied:.6e}"
         )
 
 
@@ -198,7 +201,7 @@ def test_four_phalanx_free_swing_conserves_energy_without_friction_and_damping()
     a = np.asarray(angles)
     assert a.shape[1] == 4 and np.ptp(a[:, 0]) > 0.1, "all four joints report, and the finger really swings"
     assert a[:, 0].min() > kin.q1_min and a[:, 0].max() < kin.q1_max, "the swing stays off both stops"
-    assert np.allclose(a - a[:, :1] * kin.coupling, a[0] - a[0, 0] * kin.coupling), "the rods keep the coupling"
+    assert np.allclose(a, [kin.joint_angles(q1) for q1 in a[:, 0]], rtol=0.0, atol=1e-12), "the rods keep the coupling"
     drift = max(abs(e - e0) for e in energies) / e0
     assert drift < 1e-4, f"4 phalanges, no friction: energy drift {drift:.2e} over 0.3 s"
 
@@ -255,7 +258,9 @@ def test_finger_pushed_open_stops_on_its_rest_stop(params: FingerParams) -> None
         lowest = np.minimum(lowest, state.positions)
     initial = np.asarray(params.initial_angles)
     assert np.all(lowest >= initial - 1e-12), f"no joint opens past the rest stop: under by {initial - lowest}"
-    assert state.positions == params.initial_angles and state.velocities == (0.0,) * params.n_joints
+    # exact on the MCP; the four-bars close the loop at rest to rounding
+    assert np.allclose(state.positions, params.initial_angles, rtol=0.0, atol=1e-14)
+    assert state.positions[0] == params.initial_angles[0] and state.velocities == (0.0,) * params.n_joints
     opening = state.rod_force * kin.rod_lever(kin.q1_min) + kin.spring_torque_reduced(kin.q1_min)
     assert state.rod_force < -500.0 and opening < -1.0, "the rod pushes the finger open; the stop carries it"
 
@@ -298,17 +303,21 @@ def test_joint_friction_dissipates_friction_torque_times_joint_speed(params: Fin
 
 @BOTH
 def test_coulomb_friction_work_is_the_friction_torque_times_the_path(params: FingerParams) -> None:
-    """Pure Coulomb friction: the energy lost is ``(sum_i c_i mu_i) * path length of q1``, whatever the speed
+    """Pure Coulomb friction: the energy lost is ``integral of sum_i J_i mu |dq1|`` along the path, whatever the speed
     (the swing is fast against ``friction_velocity``, so tanh(qd/v) = sign(qd) but for a sliver near turning)."""
     n = params.n_joints
     mu = 0.02
     side = _side(params, rod_damping=0.0, joint_friction=(mu,) * n, joint_damping=(0.0,) * n)
     energy, q, _ = _swing(side, 0.08, 600)
-    coulomb = mu * sum(params.coupling_ratios)
-    path = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(q[:, 0])))])
+    kin = side.kinematics
+    # friction torque on q1: mu * sum_i J_i(q1) (the four-bar's J changes along the path)
+    step = np.abs(np.diff(q[:, 0]))
+    torque = np.array([mu * sum(kin.pose(0.5 * (a + b))[1]) for a, b in zip(q[:-1, 0], q[1:, 0], strict=True)])
+    path = np.concatenate([[0.0], np.cumsum(step)])
+    work = np.concatenate([[0.0], np.cumsum(torque * step)])
     lost = energy[0] - energy
     assert path[-1] > 0.5, "several swings"
     assert lost[-1] > 0.2 * energy[0], f"friction is really acting: lost {lost[-1] / energy[0]:.0%} of the energy"
-    assert np.allclose(lost, coulomb * path, rtol=0.0, atol=2e-3 * lost[-1]), (
-        f"Coulomb work: lost {lost[-1]:.5f} J, {coulomb:g} N m x {path[-1]:.3f} rad = {coulomb * path[-1]:.5f} J"
+    assert np.allclose(lost, work, rtol=0.0, atol=2e-3 * lost[-1]), (
+        f"Coulomb work: lost {lost[-1]:.5f} J, mu sum J dq1 over {path[-1]:.3f} rad = {work[-1]:.5f} J"
     )

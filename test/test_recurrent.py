@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -17,7 +18,7 @@ from prosthesis_sim.models.recurrent import (
     step_error_bound,
     table1,
 )
-from prosthesis_sim.models.stepper import compare_solvers, stepper_preset
+from prosthesis_sim.models.stepper import compare_solvers, electromagnetic_torque, stepper_preset
 
 
 @given(st.floats(-3.0, 3.0), st.floats(-0.5, 0.5))
@@ -61,3 +62,27 @@ def test_design_approx_prints_table_and_inconsistencies(capsys: object) -> None:
     assert approx.run(parser.parse_args([])) == 0
     out = capsys.readouterr().out  # type: ignore[attr-defined]
     assert "row 9" in out and "row 1" in out and "shifted" in out, "the printed table's errors are reported"
+
+
+def test_eq1_with_a_quarter_period_phase_lag_is_the_model_torque() -> None:
+    motor, driver = stepper_preset("nema17_17hs4401")
+    i = driver.current_limit
+    for theta in (0.0, 0.3 * motor.full_step, motor.full_step, -1.7 * motor.full_step):
+        for i_a, i_b in ((i, 0.0), (0.0, i), (0.6 * i, -0.8 * i)):
+            assert approx.eq1_torque(motor, i_a, i_b, theta, math.pi / 2) == pytest.approx(
+                electromagnetic_torque(motor, i_a, i_b, theta), abs=1e-12), (
+                "eq. (1)'s mechanical row is the model's torque when the phases are pi/2 electrical apart")
+    assert approx.eq1_torque(motor, 0.0, i, 0.0, math.pi) == pytest.approx(0.0, abs=1e-12), (
+        "with eq. (2)'s p*lambda = pi phase B exerts no torque where phase A holds: the motor cannot step")
+
+
+def test_design_approx_prints_the_phase_lag_error_with_numbers(capsys: pytest.CaptureFixture[str]) -> None:
+    parser = argparse.ArgumentParser()
+    approx.add_arguments(parser)
+    assert approx.run(parser.parse_args([])) == 0
+    out = capsys.readouterr().out
+    motor, driver = stepper_preset("nema17_17hs4401")
+    peak = motor.torque_constant * driver.current_limit
+    assert "takes p*lambda = pi; a two-phase motor needs p*lambda = pi/2" in out
+    assert f"0.0000 N*m with p*lambda = pi (it cannot step), {peak:.4f} N*m with pi/2" in out
+    assert "(i_A - i_B) theta_(n+1)" in out, "where eq. (3)'s (i_A - i_B) theta comes from"

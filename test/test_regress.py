@@ -9,9 +9,14 @@ from typing import Any
 
 import pytest
 
-from prosthesis_stack.bags import regress
 from prosthesis_stack.bags.golden import GOLDEN_SCENARIOS
+from prosthesis_stack.bags.regress.bagdata import read_bag
+from prosthesis_stack.bags.regress.compare import compare
+from prosthesis_stack.bags.regress.report import REPORT_FORMAT
+from prosthesis_stack.bags.regress.scenario import extract_scenario
+from prosthesis_stack.bags.regress.tolerances import Rule, load_tolerances
 from prosthesis_stack.cli.main import main as prosthesis
+from prosthesis_stack.overrides import OverrideError, merge_overrides, parse_overrides
 
 DATA = Path(__file__).parent / "data"
 GOLDENS = sorted(p for p in DATA.iterdir() if (p / "metadata.yaml").exists()) if DATA.is_dir() else []
@@ -21,7 +26,7 @@ CHECK_KEYS = {"topic", "field", "rule", "kind", "tolerance", "rel", "status", "s
 
 
 def check_report_structure(report: dict[str, Any]) -> None:
-    assert report["format"] == regress.REPORT_FORMAT
+    assert report["format"] == REPORT_FORMAT
     assert report["result"] in {"PASS", "FAIL"}
     assert set(report) == {"format", "result", "golden", "namespace", "scenario", "overrides", "fresh", "checks",
                            "failed"}
@@ -49,7 +54,7 @@ def test_golden_bags_exist() -> None:
 def test_scenario_extracted_from_golden(name: str) -> None:
     """The inputs regress replays are the ones the golden was recorded with (commands at their steps)."""
     golden = DATA / name
-    scenario = regress.extract_scenario(regress.read_bag(golden, ["/finger/grasp/command"]), "/finger")
+    scenario = extract_scenario(read_bag(golden, ["/finger/grasp/command"]), "/finger")
     assert scenario.duration == pytest.approx(GOLDEN_SCENARIOS[name].duration, abs=1e-9)
     assert len(scenario.commands) == len(GOLDEN_SCENARIOS[name].commands)
     for got, want in zip(scenario.commands, GOLDEN_SCENARIOS[name].commands, strict=True):
@@ -59,10 +64,10 @@ def test_scenario_extracted_from_golden(name: str) -> None:
 def test_golden_against_itself_passes_offline() -> None:
     """The comparison itself (no graph): a bag matches itself exactly, every check has samples."""
     golden = DATA / "grasp_hold_release"
-    table = regress.load_tolerances()
+    table = load_tolerances()
     topics = [f"/finger/{t}" for t in table]
-    data = regress.read_bag(golden, topics)
-    checks = regress.compare(data, data, table, "/finger", data.end_ns())
+    data = read_bag(golden, topics)
+    checks = compare(data, data, table, "/finger", data.end_ns())
     assert {c.status for c in checks} == {"PASS"}
     assert all(c.max_error == 0.0 for c in checks)
     states = next(c for c in checks if c.topic.endswith("grasp/state")).golden
@@ -117,6 +122,7 @@ def test_changed_gain_fails_naming_what_moved(ros_domain: int, tmp_path: Path,
     assert brake["status"] == "PASS"  # what did not move is not blamed
 
 
+@pytest.mark.graph
 def test_regress_replays_in_the_configuration_the_golden_was_recorded_with(
         ros_domain: int, tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     """A golden whose metadata says it ran with squeeze_gain 8 is replayed with 8: against data recorded at the
@@ -144,7 +150,7 @@ def test_regress_replays_in_the_configuration_the_golden_was_recorded_with(
 def test_command_line_overrides_win_over_the_recorded_ones() -> None:
     recorded = {"grasp_controller": {"squeeze_gain": 8.0, "max_grip_force": 50.0}, "brake": {"engage_time": 0.03}}
     given = {"grasp_controller": {"squeeze_gain": 30.0}}
-    assert regress.merge_overrides(recorded, given) == {
+    assert merge_overrides(recorded, given) == {
         "grasp_controller": {"squeeze_gain": 30.0, "max_grip_force": 50.0}, "brake": {"engage_time": 0.03}}
     assert recorded["grasp_controller"]["squeeze_gain"] == 8.0, "the inputs are not modified"
 
@@ -180,15 +186,15 @@ def test_tolerance_file_merges_and_rejects(tmp_path: Path, capsys: pytest.Captur
     good = tmp_path / "tol.yaml"
     good.write_text("version: 1\ntopics:\n  fingertip/wrench:\n    wrench.force.z: {abs: 0.1, rel: 0.01}\n"
                     "  motor/load: null\n  joint_states:\n    velocity: {abs: 0.5}\n")
-    table = regress.load_tolerances(good)
-    assert table["fingertip/wrench"]["wrench.force.z"] == regress.Rule("abs", abs=0.1, rel=0.01)
+    table = load_tolerances(good)
+    assert table["fingertip/wrench"]["wrench.force.z"] == Rule("abs", abs=0.1, rel=0.01)
     assert "motor/load" not in table
     assert set(table["joint_states"]) == {"position", "velocity"}  # merged field by field
     assert table["grasp/state"]["data"].kind == "sequence"
     only = tmp_path / "only.json"
     only.write_text(json.dumps({"version": 1, "replace_defaults": True,
                                 "topics": {"brake/state": {"wrench.torque.z": {"exact": True}}}}))
-    assert regress.load_tolerances(only) == {"brake/state": {"wrench.torque.z": regress.Rule("exact")}}
+    assert load_tolerances(only) == {"brake/state": {"wrench.torque.z": Rule("exact")}}
 
     bad = tmp_path / "bad.yaml"
     bad.write_text("topics:\n  fingertip/wrench:\n    wrench.force.z: {absolute: 0.5}\n")
@@ -198,11 +204,11 @@ def test_tolerance_file_merges_and_rejects(tmp_path: Path, capsys: pytest.Captur
 
 
 def test_overrides_are_parsed_and_typed() -> None:
-    assert regress.parse_overrides(["grasp_controller.squeeze_gain=8", "brake.engage_time=0.02"]) == {
+    assert parse_overrides(["grasp_controller.squeeze_gain=8", "brake.engage_time=0.02"]) == {
         "grasp_controller": {"squeeze_gain": 8.0}, "brake": {"engage_time": 0.02}}
-    assert isinstance(regress.parse_overrides(["grasp_controller.squeeze_gain=8"])["grasp_controller"]
+    assert isinstance(parse_overrides(["grasp_controller.squeeze_gain=8"])["grasp_controller"]
                       ["squeeze_gain"], float)
-    with pytest.raises(regress.RegressError, match=r"node\.param=value"):
-        regress.parse_overrides(["squeeze_gain=8"])
-    with pytest.raises(regress.RegressError, match="unknown node"):
-        regress.parse_overrides(["gripper.squeeze_gain=8"])
+    with pytest.raises(OverrideError, match=r"node\.param=value"):
+        parse_overrides(["squeeze_gain=8"])
+    with pytest.raises(OverrideError, match="unknown node"):
+        parse_overrides(["gripper.squeeze_gain=8"])

@@ -19,11 +19,12 @@ import numpy as np
 import pytest
 
 from prosthesis_stack.design.sweep import sweep_vectorized
-from prosthesis_stack.metrics import GraspMetrics, grasp_metrics
+from prosthesis_stack.metrics import GraspMetrics, HoldMetrics, grasp_metrics, hold_metrics
 from prosthesis_stack.reference import SCENARIOS, Scenario, SimResult, simulate
 from prosthesis_stack.system import SystemConfig
 
 OBJECTS = ("soft_foam", "firm_foam", "plastic_cup", "rigid_padded", "rigid")
+#: viscoelastic presets: their grip sinks under the brake until a re-squeeze (the hold band), see CREEPING below
 #: presets too soft to reach 20 N within the controller's motor travel (max_motor_angle): FAULT by design
 TOO_SOFT_FOR_20N = ("soft_foam", "plastic_cup")
 
@@ -125,6 +126,70 @@ def test_max_grip_at_least_60N(max_grip: SimResult) -> None:
     assert_finite(max_grip)
 
 
+# --- the grasp acceptance on a creeping object (issue 18.3) ------------------------------------------------
+
+CREEPING = "firm_foam"  # 1 N/mm foam, 25 % of its force relaxes with tau 6 s
+#: the foam takes ~1.1 s to squeeze to 20 N: release late enough for 10 s on the brake
+CREEP_HOLD = Scenario(duration=12.0, commands=((0.05, 20.0), (11.4, 0.0)), name="creep_hold_10s")
+
+
+def hold_of(result: SimResult, target: float) -> HoldMetrics:
+    return hold_metrics(result.time, result["contact_force"], result.states, target, result["motor_enabled"],
+                        result["electrical_energy"])
+
+
+@pytest.fixture(scope="module")
+def creep_hold() -> tuple[SystemConfig, SimResult]:
+    cfg = SystemConfig.from_files(overrides={"phalanx_dynamics": {"object": CREEPING}})
+    return cfg, run(cfg, CREEP_HOLD, "jacobi")
+
+
+def test_creeping_object_is_held_within_the_band_for_10_s(creep_hold: tuple[SystemConfig, SimResult]) -> None:
+    """After 10 s on the brake the grip on a relaxing foam is within the hold band, re-squeezed a few times, the
+    motor on only while re-squeezing, and the energy per minute of hold is reported."""
+    cfg, r = creep_hold
+    assert_finite(r)
+    assert "FAULT" not in r.states
+    h = hold_of(r, 20.0)
+    assert h.hold_time >= 10.0, h
+    assert h.final_force_fraction >= 1.0 - cfg.grasp.hold_band, f"grip within the band after the hold: {h}"
+    assert 1 <= h.resqueezes <= 10, f"the foam relaxes 25 %: a few re-squeezes keep the grip: {h}"
+    assert h.motor_on_outside_squeezes == 0.0, "the motor is on only during re-squeezes"
+    assert 0.0 < h.motor_on_time < 0.2 * h.hold_time, f"the motor is off most of the hold: {h}"
+    assert 0.0 < h.energy_per_minute < 200.0, f"energy per minute of hold is reported: {h}"
+    holding = np.asarray(r.states) == "HOLDING"
+    assert np.all(r["motor_enabled"][holding] == 0.0), "HOLDING means motor off"
+    i0 = int(np.flatnonzero(holding)[0])
+    band = (r.time >= r.time[i0] + 0.5) & (r.time <= r.time[i0] + 10.0)
+    assert np.all(r["contact_force"][band] >= (1.0 - cfg.grasp.hold_band) * 20.0 - 0.5), (
+        "the grip never sinks far below the band: a re-squeeze follows within hold_band_time"
+    )
+
+
+def test_without_the_re_squeeze_the_creeping_hold_would_lose_more_than_2_percent(
+    creep_hold: tuple[SystemConfig, SimResult],
+) -> None:
+    """The acceptance "a 10 s hold loses <= 2 %" can fail now: the first span on the brake already loses more."""
+    _, r = creep_hold
+    m = grasp_metrics(r.time, r["contact_force"], r.states, 20.0, first_command(CREEP_HOLD))
+    assert m.hold_force_loss_fraction > 0.02, m
+
+
+def test_motor_draws_energy_on_the_creeping_hold_only_while_it_re_squeezes(
+    creep_hold: tuple[SystemConfig, SimResult],
+) -> None:
+    """The driver's energy column rises during the re-squeezes and not while HOLDING on the brake with the coils
+    off: the energy per minute of hold is the re-squeezes' cost."""
+    _, r = creep_hold
+    energy = r["electrical_energy"]
+    states = np.asarray(r.states)
+    holding = (states[1:] == "HOLDING") & (states[:-1] == "HOLDING")
+    spent_holding = float(np.sum(np.diff(energy)[holding]))
+    h = hold_of(r, 20.0)
+    assert h.motor_energy > 0.5, h
+    assert spent_holding <= 0.01 * h.motor_energy, f"{spent_holding:.4f} J drawn while HOLDING, motor off"
+
+
 # --- split accuracy ---------------------------------------------------------------------------------
 
 
@@ -181,28 +246,30 @@ def test_object_presets(presets: dict[str, SimResult], name: str) -> None:
         assert "FAULT" not in r.states
         assert m.rise_time <= 0.8
         assert m.overshoot_fraction <= 0.05
-        assert m.steady_error <= 0.5
+        # a relaxing object sinks within the hold band before the controller re-squeezes it
+        band = cfg.grasp.hold_band * 20.0 + cfg.grasp.force_tolerance if cfg.obj.relaxation_fraction else 0.5
+        assert m.steady_error <= band, m
         assert m.final_state == "OPEN"
 
 
 def test_pm48_at_the_default_gear_loses_steps_at_its_pull_out_force() -> None:
-    """The paper's motor class (PM 48-step, ~30 mN*m) at G = 50 cannot push 20 N: it loses steps at ~8 N,
-    close to the quasi-static pull-out force of the sweep model. Physically explained FAULT."""
+    """The paper's motor class (PM 48-step, ~30 mN*m) at the default G = 70 cannot push 20 N: it loses steps at
+    ~8 N, close to the quasi-static pull-out force of the sweep model. Physically explained FAULT."""
     cfg = SystemConfig.from_files(["motor_pm48.yaml"])
-    sc = Scenario(duration=1.0, commands=((0.05, 20.0),), name="pm48_g50")
+    sc = Scenario(duration=1.0, commands=((0.05, 20.0),), name="pm48_default_gear")
     r = run(cfg, sc, "jacobi")
     assert_finite(r)
     m = metrics_of(r, sc, 20.0)
     assert m.closing_time <= 0.8  # same travel and close speed as the NEMA 17
     assert "FAULT" in r.states and r["lost_steps"].max() > 0
-    pull = float(sweep_vectorized([50.0], [0.006], cfg).pullout_grip[0])
+    pull = float(sweep_vectorized([cfg.finger.gear_ratio], [cfg.finger.pulley_radius], cfg).pullout_grip[0])
     assert m.max_force < 12.0
     assert m.max_force == pytest.approx(pull, rel=0.25)
 
 
 def test_pm48_with_a_high_gear_grips_but_closes_slowly() -> None:
-    """With G = 250 the PM motor holds a 20 N grasp (pull-out ~37 N) but needs ~2.2 s to close: the paper's
-    motor class cannot meet both the 0.8 s closing and the 60 N grip (60 N would need G ~ 400, ~3.5 s)."""
+    """With G = 250 the PM motor holds a 20 N grasp (pull-out ~27 N through the 73 % gear) but needs ~2.2 s to
+    close: the paper's motor class cannot meet both the 0.8 s closing and the 60 N grip (60 N would need G ~ 550)."""
     g = 250.0
     ov = {"stepper_driver": {"gear_ratio": g}, "phalanx_dynamics": {"gear_ratio": g},
           "grasp_controller": {"max_motor_angle": 200.0}}

@@ -5,15 +5,19 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from prosthesis_base.errors import ConfigError, ParameterError
 from prosthesis_base.params import replace
+from prosthesis_sim.design import tf
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.stepper import (
     StepperDrive,
     StepperParams,
     electromagnetic_torque,
-    holding_torque,
+    rhs,
+    shaft_torque,
     stepper_preset,
     voltage_limited_current,
 )
@@ -22,9 +26,11 @@ DT = 1e-3
 
 
 def clean_motor() -> tuple[StepperParams, DriverParams]:
-    """17HS4401 without Coulomb friction and detent: the pure two-phase torque of eq. (1)."""
+    """17HS4401 without Coulomb friction and detent, behind an ideal gear, fed by an ideal current source
+    (back-EMF compensated): the pure two-phase torque of eq. (1)."""
     motor, driver = stepper_preset("nema17_17hs4401")
-    return replace(motor, coulomb_friction=0.0, detent_torque=0.0), driver
+    motor = replace(motor, coulomb_friction=0.0, detent_torque=0.0, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
+    return motor, replace(driver, back_emf_compensation=1.0)
 
 
 def run(drive: StepperDrive, duration: float, load: float = 0.0, brake: float = 0.0) -> None:
@@ -67,7 +73,7 @@ def test_holding_torque_follows_km_i_sin_of_load_angle() -> None:
         drive.command(k * motor.full_step / 32)
         st = drive.advance(0.005, 0.0, brake_torque=10.0)
         assert st.theta == 0.0, "the brake (capacity far above the magnet's) holds the rotor bit-exactly"
-        expected = holding_torque(motor, i, st.load_angle)
+        expected = -motor.torque_constant * i * math.sin(st.load_angle)
         assert st.torque == pytest.approx(expected, abs=1e-6 * motor.torque_constant * i), (
             f"torque at load angle {st.load_angle:.3f} rad must be -Km I sin(load angle)")
     assert st.load_angle == pytest.approx(-math.pi), "two full steps behind the command is pi electrical"
@@ -81,7 +87,8 @@ def test_energy_balance_closes_within_half_a_percent() -> None:
         brake = 0.3 if 40 <= k < 45 else 0.0  # brake drags the moving rotor for 5 ms
         drive.advance(DT, -0.05, brake)
     e = drive.energy
-    assert e.brake > 0.0 and e.coulomb > 0.0 and e.copper > 0.0, "every loss path must have been exercised"
+    assert e.brake > 0.0 and e.coulomb > 0.0 and e.gear > 0.0 and e.copper > 0.0, (
+        "every loss path must have been exercised")
     assert abs(e.residual) < 0.005 * e.electrical_in, (
         f"electrical in {e.electrical_in:.5g} J + load work must equal copper + friction + stored energy "
         f"(residual {e.residual:.3g} J)")
@@ -122,21 +129,15 @@ def run_at_speed(speed: float, load: float) -> tuple[int, float]:
 
 
 def pull_out_torque(speed: float) -> float:
-    lo, hi = 0.0, 0.5
-    for _ in range(7):
-        mid = 0.5 * (lo + hi)
-        if run_at_speed(speed, mid)[0] == 0:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    motor, driver = clean_motor()
+    return tf.pull_out_torque(motor, replace(driver, max_speed=200.0), speed, iterations=7)
 
 
 def test_available_current_falls_with_speed_per_voltage_limit() -> None:
     motor, driver = clean_motor()
     square = replace(driver, supply_voltage=driver.supply_voltage * 4 / math.pi)
     measured = []
-    for speed in (70.0, 80.0, 85.0):
+    for speed in (90.0, 100.0, 110.0):  # beyond ~77 rad/s the 24 V supply limits the 1.7 A
         low = voltage_limited_current(motor, driver, speed)
         high = voltage_limited_current(motor, square, speed)
         # near pull-out the back-EMF is in phase with the current, the case the relation describes
@@ -191,8 +192,8 @@ def test_brake_below_capacity_holds_without_creep_or_chatter() -> None:
         thetas.add(st.theta)
         assert st.stuck and st.omega == 0.0, "a load below the brake capacity must not move the shaft"
     assert len(thetas) == 1, "stick friction holds bit-exactly: no creep, no chatter"
-    run(drive, 0.01, load=-0.7, brake=0.5)
-    assert drive.state.omega < 0.0, "a load above the capacity slips the brake"
+    run(drive, 0.01, load=-0.8, brake=0.5)
+    assert drive.state.omega < 0.0, "a load whose back-driven share (eta_b |tau|) exceeds the capacity slips the brake"
 
 
 def test_parameters_are_validated() -> None:
@@ -219,3 +220,136 @@ def test_invalid_advance_inputs_are_refused() -> None:
         drive.advance(DT, 0.0, brake_torque=-1.0)
     with pytest.raises(ValueError, match="dt"):
         drive.advance(math.nan, 0.0)
+
+
+# --- gear efficiency on the shaft (issue 13.6) ------------------------------------------------------------------
+
+
+def geared(efficiency: float, backdrive: float) -> tuple[StepperParams, DriverParams]:
+    motor, driver = clean_motor()
+    return replace(motor, gear_efficiency=efficiency, gear_backdrive_efficiency=backdrive), driver
+
+
+def test_motor_driving_through_the_gear_supplies_load_over_efficiency() -> None:
+    load, speed = 0.1, 5.0
+    torques = {}
+    for eta in (1.0, 0.729):
+        motor, driver = geared(eta, 0.7 if eta < 1.0 else 1.0)
+        drive = StepperDrive(motor, driver)
+        drive.command(1e3, speed)
+        samples = []
+        for k in range(300):
+            st = drive.advance(DT, -load)
+            if k >= 100:
+                samples.append(st.torque)
+        torques[eta] = sum(samples) / len(samples)
+    viscous = motor.viscous_friction * speed
+    assert torques[1.0] == pytest.approx(load + viscous, rel=0.01), "ideal gear: the magnet supplies the load"
+    assert torques[0.729] == pytest.approx(load / 0.729 + viscous, rel=0.01), (
+        "a motor driving the load through a gear of efficiency eta supplies |tau_load|/eta")
+
+
+def test_back_driven_gear_passes_only_its_backdrive_efficiency() -> None:
+    load, duration = 0.05, 0.01
+    motor, driver = geared(0.729, 0.702)
+    drive = StepperDrive(motor, driver)
+    drive.set_enabled(False)
+    run(drive, 0.005)  # the freewheeling currents die out
+    assert drive.state.omega == 0.0
+    run(drive, duration, load=load)
+    # J domega/dt = eta_b tau - D omega from rest
+    terminal = 0.702 * load / motor.viscous_friction
+    expected = terminal * -math.expm1(-motor.viscous_friction * duration / motor.total_inertia)
+    assert drive.state.omega == pytest.approx(expected, rel=0.02), (
+        "the load turning an unpowered motor through the gear arrives with the back-driven efficiency eta_b")
+
+
+def test_self_locking_gear_holds_any_load_with_the_motor_off() -> None:
+    motor, driver = geared(0.4, 0.0)  # a worm below its friction angle
+    drive = StepperDrive(motor, driver)
+    drive.set_enabled(False)
+    thetas = set()
+    for _ in range(50):
+        st = drive.advance(DT, -2.0)
+        thetas.add(st.theta)
+    assert st.stuck and st.omega == 0.0 and len(thetas) == 1, (
+        "a self-locking gear (eta_b = 0) cannot be back-driven: no brake needed to hold, no creep")
+    drive.set_enabled(True)
+    drive.command(-10 * motor.full_step)
+    run(drive, 0.1, load=-0.05)
+    assert drive.state.theta < -5 * motor.full_step, "the motor can still drive it, also in the load's direction"
+
+
+def test_gear_backdrive_efficiency_must_not_exceed_the_forward_one() -> None:
+    with pytest.raises(ParameterError, match="gear_backdrive_efficiency"):
+        StepperParams(gear_efficiency=0.7, gear_backdrive_efficiency=0.8)
+
+
+# --- back-EMF compensation of the current regulator (issue 13.8) ------------------------------------------------
+
+
+def test_uncompensated_back_emf_lowers_the_pull_out_torque_by_its_electrical_damping() -> None:
+    from prosthesis_sim.models.linear import electrical_damping
+
+    speed = 40.0
+    motor, driver = clean_motor()
+    drag = electrical_damping(motor, replace(driver, back_emf_compensation=0.0)) * speed
+    ideal, chopper = (tf.pull_out_torque(motor, replace(driver, back_emf_compensation=c), speed, high=0.4)
+                      for c in (1.0, 0.0))
+    assert ideal - chopper == pytest.approx(drag, rel=0.25), (
+        f"without back-EMF feed-forward the regulator lets Km*omega/(R + L/tau) of current go: the pull-out torque "
+        f"at {speed} rad/s drops by (1 - c) Km^2 omega/(R + L/tau) = {drag:.4f} N*m ({ideal:.4f} -> {chopper:.4f})")
+
+
+# --- one copy of the shaft torque and of the regulator, checked against their references (issue 12) -----------
+
+ANGLES = st.floats(-0.5, 0.5)
+CURRENTS = st.floats(-2.0, 2.0)
+SPEEDS = st.floats(-200.0, 200.0)
+
+
+PRESET = stepper_preset("nema17_17hs4401")
+CLEAN = clean_motor()
+
+
+@settings(deadline=None)
+@given(ANGLES, CURRENTS, CURRENTS, st.floats(-1.0, 1.0))
+def test_shaft_torque_is_the_electromagnetic_torque_plus_detent_and_load(theta: float, i_a: float, i_b: float,
+                                                                        load: float) -> None:
+    motor, _ = PRESET
+    x = motor.rotor_teeth * theta
+    reference = electromagnetic_torque(motor, i_a, i_b, theta) - motor.detent_torque * math.sin(4 * x) + load
+    assert shaft_torque(motor.torque_constant, motor.detent_torque, i_a, i_b, math.sin(x), math.cos(x),
+                        load) == pytest.approx(reference, abs=1e-12), "the kernels' torque is eq. (1)'s"
+
+
+@settings(max_examples=300, deadline=None)
+@given(CURRENTS, CURRENTS, ANGLES, SPEEDS, CURRENTS, CURRENTS, st.floats(0.0, 1.0), st.floats(-0.3, 0.3),
+       st.sampled_from(["averaged", "general"]))
+def test_kernel_rates_are_the_reference_ode(i_a: float, i_b: float, theta: float, omega: float, ref_a: float,
+                                            ref_b: float, compensation: float, load: float, kernel: str) -> None:
+    from prosthesis_sim.models.stepper import _averaged_rates, _Coefficients, _general_rates, _Shaft
+
+    motor, driver = CLEAN
+    motor = replace(motor, detent_torque=0.022, mutual_inductance=4e-4)
+    driver = replace(driver, back_emf_compensation=compensation)
+    shaft = _Shaft(motor, 1e-4, load, 0.0, 0.0, 0.0)  # no friction: the reference ODE slides only
+    coef = _Coefficients.of(motor, driver)
+    rates = _averaged_rates(coef, shaft) if kernel == "averaged" else _general_rates(coef, shaft, None, "loop")
+    fast = rates(i_a, i_b, theta, omega, ref_a, ref_b)[:3]
+    slow = rhs(0.0, [i_a, i_b, theta, omega], motor, driver, ref_a, ref_b, load)
+    assert fast == pytest.approx([slow[0], slow[1], slow[3]], rel=1e-9, abs=1e-6), (
+        "the integrator's hand-unrolled rates (regulator, clamp, back-EMF compensation, torque) are rhs()")
+
+
+def test_parameters_replaced_in_place_take_effect_at_the_next_step() -> None:
+    """A retune may swap ``drive.motor`` (dynamic state kept): the integrator's cached constants follow it."""
+    motor, driver = clean_motor()
+    drive = StepperDrive(motor, driver)
+    load = 0.5 * motor.torque_constant * driver.current_limit
+    run(drive, 0.15, load=-load)  # ringing decays with 2J/D ~ 11 ms
+    before = drive.state.load_angle
+    drive.motor = replace(motor, torque_constant=0.75 * motor.torque_constant)
+    run(drive, 0.15, load=-load)
+    assert math.sin(-drive.state.load_angle) == pytest.approx(math.sin(-before) / 0.75, rel=1e-3), (
+        "the same load on a weaker magnet sits at a larger load angle: sin(delta) = tau/(Km I)")

@@ -14,7 +14,8 @@ def max_deviation(full_steps: int, macro_steps: int, microsteps: int) -> float:
     60 rad/s is where the chopper's voltage clamp starts to act (the hardest case: kinks in the ODE).
     """
     motor, driver = stepper_preset("nema17_17hs4401")
-    motor = replace(motor, coulomb_friction=0.0)  # the reference ODE has no stick phase
+    # the reference ODE has no stick phase: no Coulomb or gear friction
+    motor = replace(motor, coulomb_friction=0.0, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
     driver = replace(driver, microsteps=microsteps, max_speed=60.0, max_acceleration=6000.0)
     drive = StepperDrive(motor, driver, record=True)
     drive.command(full_steps * motor.full_step)

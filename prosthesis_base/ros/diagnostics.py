@@ -1,4 +1,10 @@
-"""REP 107 diagnostics for every node: one status per node on ``/diagnostics``, once a second (wall time)."""
+"""REP 107 diagnostics for every node: one status per node on ``/diagnostics``, once a second (wall time).
+
+One time base per mode (``header.stamp``): simulation time in lockstep, wall time in realtime, i.e. the node's
+ROS clock (``use_sim_time`` follows the mode); a node that keeps the simulation time itself (sim_clock) passes
+``stamp``. Stamped inputs a node's :class:`~prosthesis_base.ros.lockstep.Participant` rejected are added to every
+report: WARN, the topic and the last reason in the message, a count per topic in the values.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from prosthesis_base.ros.guard import guarded
-from prosthesis_base.ros.lockstep import steady_clock
+from prosthesis_base.ros.lockstep import StampedInput, ns_to_stamp, steady_clock
 
 OK = int.from_bytes(DiagnosticStatus.OK, "little")
 WARN = int.from_bytes(DiagnosticStatus.WARN, "little")
@@ -23,12 +29,14 @@ class Diagnostics:
     """Publishes the status ``report()`` returns: (level, message, key-values), plus the step rate when the node
     steps through a :class:`~prosthesis_base.ros.lockstep.Participant` (``node.participant``)."""
 
-    def __init__(self, node: Node, report: Callable[[], Report], period_s: float = 1.0) -> None:
+    def __init__(self, node: Node, report: Callable[[], Report], period_s: float = 1.0,
+                 stamp: Callable[[], int] | None = None, name: str | None = None) -> None:
         self._node = node
         self._report = report
+        self._stamp = stamp if stamp is not None else lambda: node.get_clock().now().nanoseconds
         self._last = (time.monotonic(), 0)
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._name = node.get_fully_qualified_name().lstrip("/")
+        self._name = name or node.get_fully_qualified_name().lstrip("/")
         node.create_timer(period_s, guarded(node, self.publish), clock=steady_clock())
 
     def _rates(self) -> dict[str, object]:
@@ -41,9 +49,22 @@ class Diagnostics:
         return {"steps": steps, "step_rate_hz": round((steps - before) / max(now - then, 1e-9), 1),
                 "stale_steps": participant.stale_steps}
 
+    def _rejections(self, level: int, message: str) -> Report:
+        """The participant's stamped inputs that were rejected: WARN, named with the last reason (module doc)."""
+        participant = getattr(self._node, "participant", None)
+        inputs = participant.inputs if participant is not None else ()
+        refused = [inp for inp in inputs if isinstance(inp, StampedInput) and inp.rejected]
+        if not refused:
+            return level, message, {}
+        newest = max(refused, key=lambda inp: inp.rejected_at)
+        text = f"rejected {newest.subscription.topic_name}: {newest.last_rejection}"
+        return (worst(level, WARN), text if message in ("ok", "") else f"{message}; {text}",
+                {f"rejected {inp.subscription.topic_name}": inp.rejected for inp in refused})
+
     def publish(self) -> None:
         level, message, values = self._report()
-        values = {**values, **self._rates()}
+        level, message, refused = self._rejections(level, message)
+        values = {**values, **refused, **self._rates()}
         status = DiagnosticStatus(
             level=bytes([level]),
             name=self._name,
@@ -52,7 +73,7 @@ class Diagnostics:
             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
         )
         array = DiagnosticArray(status=[status])
-        array.header.stamp = self._node.get_clock().now().to_msg()
+        array.header.stamp = ns_to_stamp(self._stamp())
         self._pub.publish(array)
 
 

@@ -15,16 +15,37 @@ Protocol (a Jacobi co-simulation at a fixed macro step):
 4. At start-up ``/clock`` = t_0 repeats; each participant publishes its initial outputs and acknowledges t_0
    once its inputs have arrived, so every connection is matched before the first step.
 
-Nothing waits forever: an input that has not arrived within ``input_timeout`` (wall time) is marked lost (the
-step goes on with its last value, and the node reports it stale); ``sim_clock`` drops a silent participant after
-its own timeout. A lost input or participant rejoins as soon as it publishes again.
+Dead is not slow: a participant that is merely slow (a loaded machine, a stopped process) is waited for, however
+long, so a run stays bit-identical. One that is gone is dropped by ``sim_clock`` (told by the supervisor that
+started its process, ``EXITED_TOPIC``, or seeing it leave the DDS graph), which publishes the participants it no
+longer waits for on ``LOST_TOPIC``; a participant blocked on an input whose every publisher is in that set marks
+the input lost at once and steps on with its last value (reported stale). A lost input or participant rejoins as
+soon as it publishes again. ``input_timeout`` > 0 (wall time, default 0 = off) is a last resort that also marks
+an input lost when it is late (docs/faults.md).
+
+One time base per mode. A stamped input is used only if its stamp belongs to the node's clock (judged by
+:meth:`Participant.judge`); otherwise it is rejected, counted, logged and reported on ``/diagnostics`` with the
+topic and the reason, never silently dropped:
+
+- lockstep (simulation time, the newest ``/clock`` tick t): a message stamped after t is held until the next tick
+  (a producer's step-k output can arrive before this node's tick t_k); at a new tick it is used if stamped no
+  later than the tick, still held if within one step of it, and rejected as *ahead of the simulation clock* if
+  later still (no producer on this clock can be there yet). A stamp more than :data:`ANOTHER_CLOCK_S` from the
+  simulation time is rejected at once as *another clock* (a wall-clock stamp: the rclpy default without
+  ``use_sim_time``);
+  A stamp older than ``stale_after`` (simulation time) is rejected as *stale*;
+- realtime (this host's wall clock): the newest message is used whatever its stamp (unstamped ones too: a
+  consumer that cares about age, like the controller's ``sensor_timeout``, checks it), except one stamped more
+  than :data:`CLOCK_SKEW_S` ahead of the wall clock: rejected as *ahead* (kept, it would make every later message
+  look older than it).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Protocol, TypeVar
 
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock
@@ -33,6 +54,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
+from std_msgs.msg import String
 
 from prosthesis_base.ros.guard import guarded
 
@@ -40,6 +62,9 @@ NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
 ACK_TOPIC = "/lockstep/ack"
 FINISHED_TOPIC = "/lockstep/finished"  # sim_clock, once, when every participant finished the step at end_time
+EXITED_TOPIC = "/lockstep/exited"  # a supervisor: std_msgs/String, FQN of a participant whose process exited
+LOST_TOPIC = "/lockstep/lost"  # sim_clock, latched: std_msgs/String, comma-separated FQNs it no longer waits for
+PRODUCER_CHECK_AFTER = 0.05  # [s] wall time a step waits before it asks whether a missing input's producer is gone
 
 # CONTRACT.md: state topics RELIABLE, KEEP_LAST, depth 10; commands subscribed RELIABLE depth 10.
 STATE_QOS = QoSProfile(
@@ -55,6 +80,14 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 M = TypeVar("M")
+
+HOLD = "hold"
+"""Verdict of :meth:`Participant.judge`: not yet on this node's clock, judge again at the next ``/clock`` tick."""
+ANOTHER_CLOCK_S = 1e6
+"""A stamp this far from the node's clock [s] comes from another clock (sim_clock's ``start_time`` is at most
+10^6 s; wall time is 1.7e9 s since 1970)."""
+CLOCK_SKEW_S = 0.5
+"""Realtime: how far ahead of this host's wall clock a stamp may be [s] (another host's clock, NTP-synchronised)."""
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -73,15 +106,22 @@ class _CheckedInput(Generic[M]):
     """Validation shared by every input: ``validate(msg)`` returns a rejection reason or None; rejected
     messages are counted (with the last reason, for /diagnostics) and never reach the node."""
 
-    def __init__(self, validate: Callable[[M], str | None] | None) -> None:
+    def __init__(self, node: Node, topic: str, validate: Callable[[M], str | None] | None) -> None:
+        self._node = node
+        self.topic = topic
         self._validate = validate
         self.received = 0
         self.rejected = 0
+        self.rejected_at = 0.0  # monotonic time of the last rejection
         self.last_rejection = ""
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1
+        self.rejected_at = time.monotonic()
         self.last_rejection = reason
+        if math.log10(self.rejected).is_integer():  # the 1st, 10th, 100th, ...: the log stays readable
+            self._node.get_logger().warn(
+                f"{self.topic}: rejected a message ({reason}); {self.rejected} so far, counted on /diagnostics")
 
     def _accepts(self, msg: M) -> bool:
         reason = self._validate(msg) if self._validate is not None else None
@@ -107,23 +147,51 @@ class StampedInput(_CheckedInput[M]):
         required: bool = True,
         validate: Callable[[M], str | None] | None = None,
     ) -> None:
-        super().__init__(validate)
-        self.topic = topic
+        super().__init__(node, topic, validate)
         self.required = required
         self._stamps: list[int] = []
         self._msgs: list[M] = []
+        self._held: list[tuple[int, M]] = []
         self.latest: M | None = None
         self.latest_stamp_ns: int = -1
         self.lost = False
         self.on_arrival: Callable[[], None] = lambda: None
+        self.judge: Callable[[int], str | None] = lambda t_ns: None  # the Participant's time-base check
         self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), STATE_QOS)
 
+    @property
+    def topic_name(self) -> str:
+        """The fully qualified topic name (namespace and remappings applied)."""
+        name: str = self.subscription.topic_name
+        return name
+
     def _on_message(self, msg: M) -> None:
-        if not self._accepts(msg):
+        if self._accepts(msg):
+            self._admit(stamp_to_ns(msg.header.stamp), msg)  # type: ignore[attr-defined]
+
+    def release_held(self, judge: Callable[[int], str | None]) -> None:
+        """A new ``/clock`` tick: judge the held messages again with ``judge``, in arrival order."""
+        held, self._held = self._held, []
+        for t, msg in held:
+            self._admit(t, msg, judge)
+
+    def _admit(self, t: int, msg: M, judge: Callable[[int], str | None] | None = None) -> None:
+        verdict = (judge or self.judge)(t)
+        if verdict == HOLD:
+            if self._held and self._held[-1][0] == t:
+                self._held[-1] = (t, msg)  # a start-up repeat (t_0 repeats until every node answered)
+            else:
+                self._held.append((t, msg))
+            if len(self._held) > self.KEEP:
+                self._reject(f"stamped {self._held.pop(0)[0] / NS_PER_S:.6f} s: {self.KEEP} messages ahead of "
+                             "the simulation clock")
             return
-        t = stamp_to_ns(msg.header.stamp)  # type: ignore[attr-defined]
+        if verdict is not None:
+            self._reject(verdict)
+            return
         if t < self.latest_stamp_ns:
-            self._reject("stamp went backwards")
+            self._reject(f"stamp went backwards ({t / NS_PER_S:.6f} s after one stamped "
+                         f"{self.latest_stamp_ns / NS_PER_S:.6f} s)")
             return
         self._stamps.append(t)
         self._msgs.append(msg)
@@ -162,7 +230,7 @@ class CommandInput(_CheckedInput[M]):
         validate: Callable[[M], str | None] | None = None,
         ack: Callable[[str], None] | None = None,
     ) -> None:
-        super().__init__(validate)
+        super().__init__(node, topic, validate)
         self.ack = ack
         self.value: M | None = None
         self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), COMMAND_QOS)
@@ -211,8 +279,8 @@ class EventPublisher(Generic[M]):
 
     def settle(self, t_ns: int, timeout_s: float) -> bool:
         """Advance the handshake; True when nothing is left to do for step ``t_ns``."""
+        progress = self.consumer_progress
         if self._pending is not None:
-            progress = self.consumer_progress
             waited = time.monotonic() - self._published_wall if self._published_wall else 0.0
             consumer_done = progress is None or progress.arrived(t_ns) or progress.lost
             if not consumer_done and waited < timeout_s:
@@ -223,7 +291,10 @@ class EventPublisher(Generic[M]):
             self._last, self._pending = self._pending, None
             self.awaiting_ack = progress is not None and not progress.lost
             self._published_wall = time.monotonic()
-        if self.awaiting_ack and time.monotonic() - self._published_wall > timeout_s:
+        # no ack will come from a consumer that is gone, and none is owed by one already past this step: it is not
+        # waiting for us (we are catching up after a respawn, and it may hold this very value from before)
+        gone = progress is not None and (progress.lost or progress.latest_stamp_ns > t_ns)
+        if self.awaiting_ack and (gone or time.monotonic() - self._published_wall > timeout_s):
             self.awaiting_ack = False
         if not self.awaiting_ack:
             self._published_wall = 0.0
@@ -234,7 +305,48 @@ class EventPublisher(Generic[M]):
             self.awaiting_ack = False
 
 
+def stamp_problem(stamp_ns: int, now_ns: int, lead_ns: int, stale_ns: int | None, mode: str) -> str | None:
+    """Why a message stamped ``stamp_ns`` cannot be used by a node whose clock reads ``now_ns`` (``mode``'s time
+    base: lockstep = simulation time, realtime = wall time), or None. It may be up to ``lead_ns`` ahead and, unless
+    ``stale_ns`` is None, up to ``stale_ns`` old."""
+    clock = "simulation clock" if mode == "lockstep" else "wall clock"
+    offset = stamp_ns - now_ns
+    if stale_ns is None and offset <= lead_ns:
+        return None
+    if abs(offset) > ANOTHER_CLOCK_S * NS_PER_S:
+        wanted = ("the /clock time (use_sim_time:=true)" if mode == "lockstep" else
+                  "the wall clock (use_sim_time:=false)")
+        return (f"stamped {stamp_ns / NS_PER_S:.3f} s, {abs(offset) / NS_PER_S:.4g} s from the {clock} "
+                f"({now_ns / NS_PER_S:.3f} s): another clock; in {mode} mode stamp with {wanted}")
+    if offset > lead_ns:
+        return f"stamped {offset / NS_PER_S:.6f} s ahead of the {clock} ({now_ns / NS_PER_S:.6f} s)"
+    if stale_ns is not None and -offset > stale_ns:
+        return (f"stale: stamped {-offset / NS_PER_S:.3f} s before the {clock} ({now_ns / NS_PER_S:.3f} s), "
+                f"more than stale_after = {stale_ns / NS_PER_S:g} s")
+    return None
+
+
 StepFn = Callable[[int, int], None]
+Judge = Callable[[int], str | None]
+
+
+class Gate(Protocol):
+    """What a :class:`Participant` needs of an input it waits for: a :class:`StampedInput`, or a topic the
+    recorder takes raw."""
+
+    topic: str
+    required: bool
+    lost: bool
+    on_arrival: Callable[[], None]
+    judge: Judge
+
+    @property
+    def topic_name(self) -> str:
+        """The fully qualified topic name."""
+
+    def arrived(self, t_ns: int) -> bool: ...
+
+    def release_held(self, judge: Judge) -> None: ...
 
 
 class Participant:
@@ -252,11 +364,12 @@ class Participant:
         *,
         step: StepFn,
         publish_initial: Callable[[int], None],
-        inputs: Sequence[StampedInput[Any]] = (),
+        inputs: Sequence[Gate] = (),
         events: Sequence[EventPublisher[Any]] = (),
         mode: str = "lockstep",
         rate_hz: float = 1000.0,
-        input_timeout: float = 10.0,
+        input_timeout: float = 0.0,
+        stale_after: float = 1.0,
         ready: Callable[[], bool] = lambda: True,
     ) -> None:
         self.node = node
@@ -265,23 +378,32 @@ class Participant:
         self._publish_initial = publish_initial
         self.inputs = list(inputs)
         self.events = list(events)
-        self.input_timeout = input_timeout
+        self.input_timeout = input_timeout if input_timeout > 0.0 else math.inf
+        self._stale_ns = round(stale_after * NS_PER_S)
         self._ready = ready
+        self.gone: frozenset[str] = frozenset()  # participants sim_clock no longer waits for (LOST_TOPIC)
+        self._producers_checked = 0.0
+        self._known_producers: dict[str, set[str]] = {}
         self.t_prev: int | None = None
         self.current_from = 0
         self.pending: int | None = None
+        self._latest_tick = 0
         self._pending_wall = 0.0
         self._started = False
         self._finishing: int | None = None
         self.steps = 0
         self.stale_steps = 0
+        self.tick: int | None = None  # lockstep: the newest /clock time seen
+        self.tick_step = 0  # lockstep: the increment of that tick over the one before
         self.fqn = node.get_fully_qualified_name()
         for inp in self.inputs:
             inp.on_arrival = self._poke
+            inp.judge = self.judge
         if mode == "lockstep":
             self._done_pub = node.create_publisher(TimeReference, DONE_TOPIC, SYNC_QOS)
             self._ack_pub = node.create_publisher(TimeReference, ACK_TOPIC, SYNC_QOS)
             node.create_subscription(ClockMsg, "/clock", guarded(node, self._on_clock), SYNC_QOS)
+            node.create_subscription(String, LOST_TOPIC, guarded(node, self._on_lost), LATCHED_QOS)
             if self.events:
                 node.create_subscription(TimeReference, ACK_TOPIC, guarded(node, self._on_ack), SYNC_QOS)
             node.create_timer(0.01, guarded(node, self._poke), clock=steady_clock())
@@ -306,19 +428,59 @@ class Participant:
             ev.on_ack(topic)
         self._poke()
 
+    # --- time base of the stamped inputs (module docstring)
+    def judge(self, t_ns: int) -> str | None:
+        """None when a message stamped ``t_ns`` can be used now, :data:`HOLD` to judge it at the next tick, else
+        the reason it is rejected."""
+        if self.mode != "lockstep":  # the newest message is used, whatever its stamp, unless it is from the future
+            now = self.node.get_clock().now().nanoseconds
+            return stamp_problem(t_ns, now, round(CLOCK_SKEW_S * NS_PER_S), None, "realtime")
+        if self.tick is None or (t_ns > self.tick and t_ns - self.tick <= ANOTHER_CLOCK_S * NS_PER_S):
+            return HOLD
+        return stamp_problem(t_ns, self.tick, 0, self._stale_ns, "lockstep")
+
+    def _judge_at_tick(self, t_ns: int) -> str | None:
+        """At a new tick: within one step ahead is still held (a neighbour that is a tick ahead), later is
+        ahead of the simulation clock."""
+        assert self.tick is not None
+        if self.tick_step == 0:  # the first tick this node sees: the step is not known yet
+            return self.judge(t_ns)
+        if self.tick < t_ns <= self.tick + self.tick_step:
+            return HOLD
+        return stamp_problem(t_ns, self.tick, 0, self._stale_ns, "lockstep")
+
+    def _new_tick(self, t_ns: int) -> None:
+        if self.tick is not None and t_ns <= self.tick:
+            return
+        self.tick_step = t_ns - self.tick if self.tick is not None else 0
+        self.tick = t_ns
+        for inp in self.inputs:
+            inp.release_held(self._judge_at_tick)
+
     # --- lockstep
     def _on_clock(self, msg: ClockMsg) -> None:
         t = stamp_to_ns(msg.clock)
+        self._new_tick(t)
         if self.t_prev is None:
             self.t_prev = t
             self._publish_initial(t)
         elif t == self.t_prev and not self._started:
             self._publish_initial(t)
-        elif t > self.t_prev and self.pending is None and self._finishing is None:
-            self._started = True
-            self.pending = t
-            self._pending_wall = time.monotonic()
+        elif t > self.t_prev:
+            self._latest_tick = max(self._latest_tick, t)
+            self._take_tick()
         self._poke()
+
+    def _take_tick(self) -> None:
+        """Step to the newest tick once the step under way is done. In lockstep a tick never comes during a step,
+        except to a participant catching up after it rejoined (it then steps to the newest tick at once)."""
+        if self._latest_tick > (self.t_prev or 0) and self.pending is None and self._finishing is None:
+            if not self._started:
+                self._started = True
+                for inp in self.inputs:  # who publishes what, while everyone is there (see _producers)
+                    self._producers(inp)
+            self.pending = self._latest_tick
+            self._pending_wall = time.monotonic()
 
     def _inputs_ready(self, t_ns: int) -> bool:
         return all(inp.lost or inp.arrived(t_ns) for inp in self.inputs if inp.required)
@@ -336,10 +498,15 @@ class Participant:
             return
         if self.pending is None:
             return
-        if not self._inputs_ready(self.t_prev):
-            if time.monotonic() - self._pending_wall < self.input_timeout:
-                return
-            self._mark_lost(self.t_prev)
+        missing = self._missing(self.t_prev)
+        if missing:
+            waited = time.monotonic() - self._pending_wall
+            if waited >= self.input_timeout:
+                self._mark_lost(missing, f"nothing within input_timeout = {self.input_timeout} s")
+            else:
+                self._mark_lost(self._orphaned(missing, waited), "its producer is gone")
+                if self._missing(self.t_prev):
+                    return
         t_from, t_to = self.t_prev, self.pending
         self.current_from = t_from
         self._step(t_from, t_to)
@@ -348,21 +515,56 @@ class Participant:
         self._finishing = t_to
         self._try_finish()
 
-    def _mark_lost(self, t_ns: int) -> None:
-        self.stale_steps += 1
-        for inp in self.inputs:
-            if inp.required and not inp.arrived(t_ns):
-                inp.lost = True
-                self.node.get_logger().warn(
-                    f"{inp.topic}: nothing for t = {t_ns / NS_PER_S:.3f} s within {self.input_timeout} s; "
-                    "stepping with its last value until it comes back")
+    def _missing(self, t_ns: int) -> list[Gate]:
+        return [inp for inp in self.inputs if inp.required and not inp.lost and not inp.arrived(t_ns)]
+
+    def _on_lost(self, msg: String) -> None:
+        self.gone = frozenset(name for name in msg.data.split(",") if name)
+        self._producers_checked = 0.0  # ask the DDS graph again at once
+        self._poke()
+
+    def _orphaned(self, inputs: Sequence[Gate], waited: float) -> list[Gate]:
+        """The ``inputs`` whose every producer sim_clock has dropped (dead, not slow): they will not come. Asked
+        of the DDS graph only while a step has been blocked PRODUCER_CHECK_AFTER, and at most that often; never
+        while this participant is itself still dropped (catching up after a respawn)."""
+        now = time.monotonic()
+        if not (inputs and self.gone) or self.fqn in self.gone or min(
+                waited, now - self._producers_checked) < PRODUCER_CHECK_AFTER:
+            return []
+        self._producers_checked = now
+        return [inp for inp in inputs if (producers := self._producers(inp)) and producers <= self.gone]
+
+    def _producers(self, inp: Gate) -> set[str]:
+        """FQNs of the nodes publishing ``inp``: as the DDS graph has them now or, once they have left it (a clean
+        exit), as it had them."""
+        infos = self.node.get_publishers_info_by_topic(inp.topic_name)
+        current = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos}
+        if current:
+            self._known_producers[inp.topic] = current
+        return current or self._known_producers.get(inp.topic, set())
+
+    def _mark_lost(self, inputs: Sequence[Gate], why: str) -> None:
+        if inputs:
+            self.stale_steps += 1
+        for inp in inputs:
+            inp.lost = True
+            self.node.get_logger().warn(
+                f"{inp.topic}: nothing for t = {(self.t_prev or 0) / NS_PER_S:.3f} s, {why}; "
+                "stepping with its last value until it comes back")
 
     def _try_finish(self) -> None:
         t = self._finishing
         assert t is not None
-        if self._events_settled(t):
-            self._finishing = None
-            self._send_done(t)
+        if not self._events_settled(t):
+            # a consumer that died before it acknowledged a change: its progress input is orphaned
+            progress = [ev.consumer_progress for ev in self.events
+                        if ev.consumer_progress is not None and not ev.consumer_progress.lost]
+            self._mark_lost(self._orphaned(progress, time.monotonic() - self._pending_wall), "its producer is gone")
+            if not self._events_settled(t):
+                return
+        self._finishing = None
+        self._send_done(t)
+        self._take_tick()
 
     def _events_settled(self, t_ns: int) -> bool:
         settled = [ev.settle(t_ns, self.input_timeout) for ev in self.events]  # every handshake advances at once

@@ -8,6 +8,7 @@ and on every runtime change, so the node and the core agree on what is allowed.
 from __future__ import annotations
 
 import dataclasses
+from array import array
 from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
@@ -46,14 +47,12 @@ def _default_value(cls: type[Any], name: str, value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def _override(node: Node, name: str, default: Any) -> Any:
-    """The value the user gave (``-p``/params-file) for a parameter rclpy refused to declare.
-
-    rclpy keeps the overrides only in the node's private ``_parameter_overrides``; the declared value would be
-    the default, which is not what a start-up error must name.
-    """
-    given = getattr(node, "_parameter_overrides", {}).get(name)
-    return default if given is None else given.value
+def _given_value(node: Node, name: str, default: Any) -> Any:
+    """The value the user gave (``-p``/params-file) for a parameter rclpy refused to declare, for the error
+    message: declared once more without a type or range (public API), the parameter takes that override. The
+    node is failing its start-up, so the permissive declaration never serves a value."""
+    given = node.declare_parameter(name, None, ParameterDescriptor(dynamic_typing=True)).value
+    return default if given is None else given
 
 
 def declare(node: Node, cls: type[T], defaults: T | None = None, read_only: Iterable[str] = ()) -> T:
@@ -72,11 +71,11 @@ def declare(node: Node, cls: type[T], defaults: T | None = None, read_only: Iter
             integer = isinstance(default, int) and not isinstance(default, bool)
             param = node.declare_parameter(name, default, descriptor(name, spec, integer, name in fixed))
         except InvalidParameterValueException:
-            override = _override(node, name, default)
+            override = _given_value(node, name, default)
             spec.check(name, override)
             raise ParameterError(name, override, spec.allowed(), spec.unit) from None
         except InvalidParameterTypeException:
-            override = _override(node, name, default)
+            override = _given_value(node, name, default)
             wanted = default.name if isinstance(default, Parameter.Type) else Parameter.Type.from_parameter_value(
                 default).name
             raise ParameterError(name, override, f"must be of type {wanted}; {spec.allowed()}", spec.unit) from None
@@ -97,13 +96,15 @@ class LiveParameters:
         node.add_on_set_parameters_callback(self._check)
 
     def track(self, cls: type[T], current: T, on_change: Callable[[T], None]) -> None:
+        """Validate changes to the fields of ``cls`` (now ``current``) and call ``on_change`` with the new value."""
         self._groups.append((cls, on_change, [current]))
 
     def _check(self, params: list[Parameter]) -> SetParametersResult:
         pending: list[tuple[Callable[[Any], None], list[Any], Any]] = []
         for cls, on_change, holder in self._groups:
             names = set(specs(cls))
-            mine = {p.name: p.value for p in params if p.name in names}
+            # over the wire an array arrives as array.array: the dataclasses take sequences as lists
+            mine = {p.name: list(p.value) if isinstance(p.value, array) else p.value for p in params if p.name in names}
             if not mine:
                 continue
             merged = {**dataclasses.asdict(holder[0]), **mine}

@@ -36,6 +36,7 @@ class ShellNode(Node):
         inputs: Sequence[StampedInput[Any]] = (),
         events: Sequence[EventPublisher[Any]] = (),
     ) -> Participant:
+        """Step ``step(t_from, t_to)`` through a lockstep (or realtime) participant built from the shell parameters."""
         self.participant = Participant(
             self,
             step=step,
@@ -45,10 +46,12 @@ class ShellNode(Node):
             mode=self.shell.mode,
             rate_hz=self.shell.update_rate,
             input_timeout=self.shell.input_timeout,
+            stale_after=self.shell.stale_after,
         )
         return self.participant
 
     def read(self, inp: StampedInput[Any]) -> Any:
+        """The latest valid message of ``inp`` for this step (None before the first one)."""
         assert self.participant is not None
         return self.participant.read(inp)
 
@@ -58,8 +61,8 @@ PALM_FRAME = "palm"  # the finger chain's base (docs/architecture.md)
 
 
 def joint_state(names: Sequence[str], frame_id: str) -> JointState:
-    """A JointState with every array filled (REFERENCE.md: empty arrays break CDR round trips) and its frame set
-    (CONTRACT.md: every stamped message names its frame)."""
+    """A JointState with every array filled (docs/reference.md: empty arrays break CDR round trips) and its frame set
+    (docs/interface.md: every stamped message names its frame)."""
     n = len(names)
     msg = JointState(name=list(names), position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
     msg.header.frame_id = frame_id
@@ -68,6 +71,7 @@ def joint_state(names: Sequence[str], frame_id: str) -> JointState:
 
 def fill_joint_state(msg: JointState, t_ns: int, position: Sequence[float], velocity: Sequence[float],
                      effort: Sequence[float]) -> JointState:
+    """``msg`` stamped ``t_ns`` with the given values (floats), ready to publish."""
     msg.header.stamp = ns_to_stamp(t_ns)
     msg.position = [float(x) for x in position]
     msg.velocity = [float(x) for x in velocity]
@@ -76,12 +80,14 @@ def fill_joint_state(msg: JointState, t_ns: int, position: Sequence[float], velo
 
 
 def wrench(frame_id: str) -> WrenchStamped:
+    """An empty WrenchStamped in ``frame_id``."""
     msg = WrenchStamped()
     msg.header.frame_id = frame_id
     return msg
 
 
 def finite(*values: float) -> bool:
+    """True when every value is a finite number."""
     return all(math.isfinite(v) for v in values)
 
 

@@ -1,9 +1,14 @@
-"""``grasp_controller`` node: closes the loop (core: :class:`prosthesis_control.grasp.GraspController`).
+"""``grasp_controller`` node: closes the loop (core: the controller its ``controller`` parameter names,
+:mod:`prosthesis_control.controller`; ``grasp`` by default).
 
 Subscribes ``grasp/command`` (Float64 target grip force [N]; 0 = release and open), ``fingertip/wrench``
 (measured force), ``motor/joint_states``, ``motor/driver`` (lost steps) and ``brake/state``. Publishes every step
 ``motor/command`` (target angle, speed limit), ``motor/enable``, ``brake/command`` and ``grasp/state``, plus
 ``grasp/target`` (Float64: the force set-point in force after clamping to ``[0, max_grip_force]``).
+
+The measured force alone does not say whether the sensor clipped it: the node knows the sensor's full scale
+(``range_max``, shared with ``force_sensor`` through the params-file's ``/**`` section) and tells the controller
+a reading at it is saturated.
 """
 
 from __future__ import annotations
@@ -14,7 +19,9 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, String
 
+from prosthesis_base.params import specs
 from prosthesis_base.ros import diagnostics as diag
+from prosthesis_base.ros.changes import StepBoundaryChanges
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, EventPublisher, StampedInput, stamp_to_ns
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -27,22 +34,30 @@ from prosthesis_base.ros.shell import (
     fill_joint_state,
     joint_state,
 )
-from prosthesis_control.grasp import GraspCommand, GraspController, GraspInputs, GraspParams, initial_grasp_inputs
+from prosthesis_control.controller import ControllerChoice, SensorFullScale, make_controller, saturated
+from prosthesis_control.grasp import GraspCommand, GraspInputs, GraspParams, initial_grasp_inputs
 
 DRIVER = ["commanded", "load_angle", "lost_steps"]
 
 
 def check_target(msg: Float64) -> str | None:
+    """Rejection reason for a ``grasp/command`` that is not a finite force, else None."""
     value = float(msg.data)
     return None if value == value and abs(value) != float("inf") else "non-finite grip force target"
 
 
 class GraspControllerNode(ShellNode):
+    """Translates the finger's topics to :class:`GraspInputs` and the controller's commands back to topics."""
+
     def __init__(self, **node_options: Any) -> None:
         super().__init__("grasp_controller", **node_options)
         self.params = declare(self, GraspParams)
-        self.controller = GraspController(self.params)
-        self.live.track(GraspParams, self.params, self._on_params)
+        self.choice = declare(self, ControllerChoice, read_only=specs(ControllerChoice))
+        self.full_scale = declare(self, SensorFullScale)
+        self.controller = make_controller(self.choice, self.params)
+        self.changes = StepBoundaryChanges(self)
+        self.live.track(GraspParams, self.params, self.changes.deferred(self._retune))
+        self.live.track(SensorFullScale, self.full_scale, self.changes.deferred(self._on_full_scale))
         self.force = StampedInput(self, WrenchStamped, "fingertip/wrench", validate=check_wrench)
         self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
         self.driver = StampedInput(self, JointState, "motor/driver", validate=lambda m: check_joint_state(m, DRIVER))
@@ -62,17 +77,21 @@ class GraspControllerNode(ShellNode):
         self.target.ack = participant.acknowledge
         diag.Diagnostics(self, self._report)
 
-    def _on_params(self, params: GraspParams) -> None:
+    def _retune(self, params: GraspParams) -> None:
         self.params = params
-        self.controller.params = params
+        self.controller.retune(params)
+
+    def _on_full_scale(self, full_scale: SensorFullScale) -> None:
+        self.full_scale = full_scale
 
     def _inputs(self, t_ns: int) -> GraspInputs:
         force, motor, driver, brake = (self.read(i) for i in (self.force, self.motor, self.driver, self.brake))
+        measured = float(force.wrench.force.z) if force is not None else 0.0
         return GraspInputs(
             time=t_ns / NS_PER_S,
-            force=float(force.wrench.force.z) if force is not None else 0.0,
+            force=measured,
             force_stamp=stamp_to_ns(force.header.stamp) / NS_PER_S if force is not None else -1.0,
-            force_saturated=False,
+            force_saturated=saturated(measured, self.full_scale),
             motor_angle=float(motor.position[0]) if motor is not None else 0.0,
             motor_velocity=float(motor.velocity[0]) if motor is not None else 0.0,
             brake_torque=float(brake.wrench.torque.z) if brake is not None else 0.0,
@@ -80,6 +99,7 @@ class GraspControllerNode(ShellNode):
         )
 
     def _step(self, t_from: int, t_to: int) -> None:
+        self.changes.apply_due(t_from)
         if self.target.received != self._targets_seen and self.target.value is not None:
             self._targets_seen = self.target.received
             self.controller.set_target(float(self.target.value.data))
@@ -115,10 +135,12 @@ class GraspControllerNode(ShellNode):
         level = diag.ERROR if cmd.state.value == "FAULT" else (diag.WARN if corrected else diag.OK)
         return level, f"{cmd.state.value}: {cmd.reason}", {
             "state": cmd.state.value,
+            "controller": self.choice.controller,
             "targets_received": self.target.received,
             "force_target": round(cmd.force_target, 3),
             "slip": d.slips,
             "regrips": d.regrips,
+            "resqueezes": d.resqueezes,
             "stall": d.stalls,
             "stale_input": d.stale_faults,
             "lost_step_faults": d.lost_step_faults,
@@ -129,4 +151,5 @@ class GraspControllerNode(ShellNode):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``grasp_controller`` executable."""
     return run_node("grasp_controller", GraspControllerNode, argv)

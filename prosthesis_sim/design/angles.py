@@ -5,12 +5,17 @@ dead zone is computed quasi-statically on the real transmission (FingerParams de
 initial angle ``a``):
 
 - to move the finger off its rest stop the drive rod must overcome the return-spring preload and the Coulomb
-  joint friction through the crank lever ``r_c sin(q1)``, which vanishes at the straight finger (slider-crank
-  dead centre); the rod stretches by ``F/k_rod`` while doing so;
+  joint friction through its lever on the proximal phalanx: with the default slider-crank ``r_c sin(q1)``, which
+  vanishes at the straight finger (dead centre); the rod stretches by ``F/k_rod`` while doing so;
 - ``dead zone`` = motor travel before the fingertip has moved ``--threshold`` (1 mm) from rest;
 - ``to contact`` = motor travel before the pad touches the default object.
 
 Motor travel = ``max over the path of (s(q1) + F(q1)/k_rod) * gear_ratio / pulley_radius``.
+
+The study runs for both finger transmissions (``transmission``): the slider-crank this model uses and the paper's
+constant-lever pulley ``dl = r1 dphi``. The slider-crank's dead centre is what makes small initial angles a dead
+zone, so it decides the verdict on the paper's 15-25 deg claim; with the paper's own pulley there is no dead centre
+to move away from (README, departures from the paper).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ import numpy as np
 from prosthesis_base.params import replace
 from prosthesis_sim.models.contact import ObjectParams, penetration
 from prosthesis_sim.models.finger import object_for
-from prosthesis_sim.models.kinematics import FingerKinematics, FingerParams
+from prosthesis_sim.models.kinematics import TRANSMISSIONS, FingerKinematics, FingerParams
 
 
 @dataclass(frozen=True)
@@ -41,11 +46,15 @@ class AngleRow:
     breakaway_rod_force: float
 
 
+def _coulomb_q1(kin: FingerKinematics, q1: float) -> float:
+    """Coulomb joint friction on q1 at q1 [N*m]: ``sum_i J_i mu_i`` (J = dq/dq1 of the coupling rods)."""
+    return sum(j * mu for j, mu in zip(kin.pose(q1)[1], kin.params.joint_friction, strict=True))
+
+
 def _drive_needed(kin: FingerKinematics, q1: float) -> float:
     """Static drive-rod end position [m] that holds the finger at q1 against springs and Coulomb friction."""
     p = kin.params
-    coulomb = sum(c * mu for c, mu in zip(p.coupling_ratios, p.joint_friction, strict=True))
-    resist = -kin.spring_torque_reduced(q1) + coulomb
+    resist = -kin.spring_torque_reduced(q1) + _coulomb_q1(kin, q1)
     lever = kin.rod_lever(q1)
     force = resist / lever if lever > 0.0 else math.inf
     return kin.rod_displacement(q1) + force / p.rod_stiffness
@@ -100,9 +109,7 @@ def study(finger: FingerParams, obj: ObjectParams, angles_deg: list[float], thre
                     contact = _travel_to(kin, _bisect(depth, float(lo), float(hi)))
                     break
         lever_off = kin.rod_lever(q10 + 1e-3)
-        breakaway = (-kin.spring_torque_reduced(q10) + sum(
-            c * mu for c, mu in zip(p.coupling_ratios, p.joint_friction, strict=True)
-        )) / lever_off
+        breakaway = (-kin.spring_torque_reduced(q10) + _coulomb_q1(kin, q10)) / lever_off
         rows.append(AngleRow(deg, dead, contact, clearance, breakaway))
     return rows
 
@@ -142,19 +149,30 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--step", type=float, default=2.5, help="angle step [deg]")
 
 
+def studies(finger: FingerParams, obj: ObjectParams, angles_deg: list[float], threshold: float
+            ) -> dict[str, list[AngleRow]]:
+    """:func:`study` for each finger transmission (slider-crank and the paper's pulley), by name."""
+    return {kind: study(replace(finger, transmission=kind), obj, angles_deg, threshold) for kind in TRANSMISSIONS}
+
+
 def run(args: argparse.Namespace) -> int:
     finger = FingerParams()
     obj = object_for(finger)
     angles = [float(a) for a in np.arange(0.0, args.max_angle + 1e-9, args.step)]
-    rows = study(finger, obj, angles, args.threshold)
-    print(f"dead zone vs initial angle (gear {finger.gear_ratio:g}, pulley {finger.pulley_radius * 1e3:g} mm, "
-          f"crank {finger.crank_radius * 1e3:g} mm, rod {finger.rod_stiffness:g} N/m, object {obj.name})")
-    print(f"{'angle deg':>9} {'dead zone rad':>13} {'to contact rad':>14} {'clearance mm':>12} {'breakaway N':>11}")
-    for r in rows:
-        print(f"{r.initial_angle_deg:9.1f} {r.dead_zone:13.2f} {r.to_contact:14.2f} {r.clearance * 1e3:12.1f} "
-              f"{r.breakaway_rod_force:11.1f}")
-    confirmed, text = verdict(rows)
-    print(("CONFIRMED: " if confirmed else "REFUTED: ") + "initial angles of 15-25 deg reduce the dead zone; " + text)
+    results = studies(finger, obj, angles, args.threshold)
+    for kind, rows in results.items():
+        print(f"{kind}: dead zone vs initial angle (gear {finger.gear_ratio:g}, pulley {finger.pulley_radius * 1e3:g} "
+              f"mm, crank/finger pulley {finger.crank_radius * 1e3:g} mm, rod {finger.rod_stiffness:g} N/m, "
+              f"{finger.coupling_law} coupling, object {obj.name})")
+        print(f"{'angle deg':>9} {'dead zone rad':>13} {'to contact rad':>14} {'clearance mm':>12} "
+              f"{'breakaway N':>11}")
+        for r in rows:
+            print(f"{r.initial_angle_deg:9.1f} {r.dead_zone:13.2f} {r.to_contact:14.2f} {r.clearance * 1e3:12.1f} "
+                  f"{r.breakaway_rod_force:11.1f}")
+    for kind, rows in results.items():
+        confirmed, text = verdict(rows)
+        print(f"{kind}: " + ("CONFIRMED: " if confirmed else "REFUTED: ")
+              + "initial angles of 15-25 deg reduce the dead zone; " + text)
 
     import matplotlib
 
@@ -162,10 +180,13 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
-    x = [r.initial_angle_deg for r in rows]
-    ax1.semilogy(x, [r.dead_zone for r in rows], "o-", label=f"dead zone ({args.threshold * 1e3:g} mm at tip)")
+    for kind, rows in results.items():
+        x = [r.initial_angle_deg for r in rows]
+        ax1.semilogy(x, [r.dead_zone for r in rows], "o-",
+                     label=f"{kind}: dead zone ({args.threshold * 1e3:g} mm at tip)")
+        ax2.plot(x, [r.to_contact if math.isfinite(r.to_contact) else np.nan for r in rows], "s-",
+                 label=f"{kind}: to contact")
     ax1.set_ylabel("motor travel [rad]")
-    ax2.plot(x, [r.to_contact if math.isfinite(r.to_contact) else np.nan for r in rows], "s-", label="to contact")
     ax2.plot(x, [r.clearance * 1e3 for r in rows], "^-", label="rest clearance [mm]")
     ax2.set_xlabel("initial angle between phalanges [deg]")
     ax2.set_ylabel("motor rad / mm")

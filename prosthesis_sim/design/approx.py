@@ -14,6 +14,13 @@ rather than matched:
 
 It also prints the a-priori bound ``(p dtheta)^2/2`` and the iteration count the bound promises for a
 requested relative error, and the cost/error of ``solver="recurrent"`` in the motor core (``--motor``).
+
+And a paper error in eq. (2)-(3): the last line of eq. (2) evaluates ``sin(p(theta - lambda)) = -sin(pi) +
+p theta cos(pi)``, i.e. ``p lambda = pi``. Then phase B is phase A reversed, ``sin(p theta - pi) = -sin(p theta)``,
+the torque row becomes ``-Km (i_A - i_B) sin(p theta)`` and that is where eq. (3)'s ``(i_A - i_B) theta_{n+1}``
+comes from; but two phases on one axis cannot step (B alone exerts no torque at A's equilibrium). A two-phase
+motor has its phases ``pi/2`` electrical apart, ``p lambda = pi/2`` (REFERENCE.md §2): ``sin(p theta - pi/2) =
+-cos(p theta)``, and B alone at ``theta = 0`` gives the full ``Km I`` (:func:`phase_lag_lines` prints both).
 """
 
 from __future__ import annotations
@@ -27,6 +34,33 @@ from prosthesis_sim.models.recurrent import (
     step_error_bound,
     table1,
 )
+from prosthesis_sim.models.stepper import StepperParams, electromagnetic_torque, stepper_preset
+
+PHASE_LAG_PRESET = "nema17_17hs4401"
+
+
+def eq1_torque(motor: StepperParams, i_a: float, i_b: float, theta: float, p_lambda: float) -> float:
+    """Eq. (1)'s mechanical row ``-p n Phi_m (i_A sin(p theta) + i_B sin(p (theta - lambda)))`` for a phase lag
+    ``p lambda`` [rad] (``p n Phi_m = Km``, ``p = Nr``) [N*m]."""
+    x = motor.rotor_teeth * theta
+    return -motor.torque_constant * (i_a * math.sin(x) + i_b * math.sin(x - p_lambda))
+
+
+def phase_lag_lines(motor: StepperParams, current: float) -> list[str]:
+    """``p lambda = pi`` (eq. 2) against the two-phase ``pi/2``, with the torques they give."""
+    paper_b = eq1_torque(motor, 0.0, current, 0.0, math.pi) + 0.0  # + 0.0: no "-0.0000"
+    two_phase_b = eq1_torque(motor, 0.0, current, 0.0, 0.5 * math.pi)
+    model_b = electromagnetic_torque(motor, 0.0, current, 0.0)
+    return [
+        "Paper error, eq. (2)-(3): the last line of eq. (2), sin(p(theta - lambda)) = -sin(pi) + p theta cos(pi), "
+        "takes p*lambda = pi; a two-phase motor needs p*lambda = pi/2.",
+        "  with p*lambda = pi phase B is phase A reversed, sin(p theta - pi) = -sin(p theta): the torque row is "
+        "-Km (i_A - i_B) sin(p theta), which linearised is eq. (3)'s p^2 n Phi_m (i_A - i_B) theta_(n+1);",
+        f"  {PHASE_LAG_PRESET} at {current:g} A, rotor at phase A's equilibrium (theta = 0), phase B alone: "
+        f"{paper_b:.4f} N*m with p*lambda = pi (it cannot step), {two_phase_b:.4f} N*m with pi/2 (the model: "
+        f"{model_b:.4f} N*m = Km*I): with pi/2 the linearised row is -Km (i_A p theta - i_B), phase B a drive "
+        "torque, not a stiffness.",
+    ]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,8 +121,11 @@ def _iteration_text(angle: float, tol: float) -> str:
 def run(args: argparse.Namespace) -> int:
     print(_table_text())
     print(_iteration_text(float(args.angle), float(args.tolerance)))
+    motor, driver = stepper_preset(PHASE_LAG_PRESET)
+    print("")
+    print("\n".join(phase_lag_lines(motor, driver.current_limit)))
     if args.motor:
-        from prosthesis_sim.models.stepper import compare_solvers, stepper_preset
+        from prosthesis_sim.models.stepper import compare_solvers
 
         motor, driver = stepper_preset(str(args.motor))
         cmp = compare_solvers(motor, driver, target=20 * motor.full_step, duration=0.05)

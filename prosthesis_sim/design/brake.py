@@ -30,6 +30,8 @@ from prosthesis_sim.models.brake import (
 )
 
 OUTER_RADIUS_FACTOR = 1.25
+#: conclusion 2 of the paper: "the ranges of changes in the braking torque ... from 200 to 450 N m 10^-2" [N·m]
+CLAIMED_RANGE = (2.0, 4.5)
 
 #: (clamp force [N], friction coefficient, r_int [m], r_out [m]) -> torque of one face [N·m]
 TorqueModel = Callable[[float, float, float, float], float]
@@ -118,6 +120,23 @@ def _claim_lines(mu: float) -> list[str]:
     return lines
 
 
+def table2_range(rows: tuple[Table2Result, ...]) -> tuple[float, float]:
+    """Smallest and largest |M_fr| of the Table 2 rows [N·m]."""
+    torques = [-r.torque_paper for r in rows]
+    return min(torques), max(torques)
+
+
+def range_line(rows: tuple[Table2Result, ...]) -> str:
+    """Table 2's span against the range conclusion 2 claims for it."""
+    low, high = table2_range(rows)
+    c_low, c_high = CLAIMED_RANGE
+    agrees = abs(low - c_low) <= 0.005 * c_low and abs(high - c_high) <= 0.005 * c_high
+    verdict = "agrees with" if agrees else "does NOT match"
+    return (f"Range of |M_fr| in Table 2: {low:.3f} - {high:.3f} N·m; it {verdict} the {c_low:.1f}-{c_high:.1f} N·m "
+            f"that conclusion 2 states for it (lower end {(low / c_low - 1) * 100:+.1f} %, upper end "
+            f"{(high / c_high - 1) * 100:+.1f} %); no row of the table gives {c_low:.1f} or {c_high:.1f} N·m.")
+
+
 def report(friction_coefficient: float, pressure_friction: float) -> list[str]:
     """The text `prosthesis design brake` prints."""
     rows = table2_rows(pressure_friction, friction_coefficient)
@@ -130,8 +149,7 @@ def report(friction_coefficient: float, pressure_friction: float) -> list[str]:
         f"All rows match the print: {'yes' if all(r.matches_print for r in rows) else 'NO'}."
         " The paper integrates over pi r dr instead of the ring 2 pi r dr, so for the same clamp force the"
         " correct uniform-pressure torque is exactly twice the paper's.",
-        f"Range of |M_fr| in Table 2: {min(-r.torque_paper for r in rows):.3f} - "
-        f"{max(-r.torque_paper for r in rows):.3f} N·m (conclusion 2: 2.0-4.5 N·m).",
+        range_line(rows),
         *_claim_lines(friction_coefficient),
     ]
     return lines

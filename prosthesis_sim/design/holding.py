@@ -1,22 +1,29 @@
-"""``prosthesis design holding``: the largest object mass the brake holds through the real transmission.
+"""``prosthesis design holding``: the largest object mass the finger holds on its brake, and which part limits it.
 
 The paper (section 5) says the brake "ensured that an object with a mass ... up to 20-25 kg was kept". The brake
-sits on the motor shaft, so what it holds at the fingertip depends on the whole drive train
-(REFERENCE.md §2: a 2.4 N·m brake holds 20-25 kg, 200-245 N, only through an effective lever of 10-23 mm).
+sits on the motor shaft, so what it holds at the fingertip depends on the whole drive train (REFERENCE.md §2: a
+2.4 N·m brake holds 20-25 kg, 200-245 N, only through an effective lever of 10-23 mm), and the drive train itself
+must carry the load:
 
-For each Table 2 geometry (``r_int``, ``r_out``) with the default brake's spring clamp force ``k·h`` and friction
-coefficient, the static holding torque is computed both in the paper's convention (element ``π r dr``) and with
-the correct ring area (twice the paper's for the same clamp force). Each torque is carried to the fingertip by
-virtual work, :meth:`FingerKinematics.fingertip_force_from_shaft_torque`, at the contact pose of the default
-object (along its contact normal, return springs included) and at a few other poses (along the tip's motion):
+- Brake, through the gear. A load at the fingertip back-drives finger, rod, pulley and gear; of the torque an
+  ideal gear would put on the shaft, ``tau``, only ``eta_b tau`` arrives (``gear_backdrive_efficiency``,
+  :mod:`prosthesis_sim.models.transmission`), so the brake of holding torque ``T_b`` holds ``tau = T_b / eta_b``;
+  a self-locking gear (``eta_b = 0``) holds without it.
+- Gear strength: its output torque ``tau G`` may not exceed ``gear_rated_torque``.
+- Rod strength: the rod tension ``F_rod = tau G / r_p`` may not exceed cross-section times yield strength.
+- Motor squeeze and pad friction. For an object held by friction (an opposed grip, e.g. thumb against finger,
+  squeezing with ``N`` on each side) the mass is ``2 mu N / g`` (``mu`` the pad/object friction); ``N`` is what the
+  motor squeezed in before the brake engaged: its torque at pull-out through the gear (``eta Km I``, less bearing
+  friction and detent) with the pad sliding on the object while it squeezes (friction on the tangential lever
+  takes its share, ``N = tau_q1 / (l_n + mu l_t)``), and it may not exceed the gear's or the rod's limits either.
 
-- hook grip (the load hangs on the fingertip and pulls along the pushing line): ``m = F / g``;
-- friction grip (labelled as such; an opposed grip, e.g. thumb against finger, squeezing with ``F`` on each side
-  and friction ``mu`` of the object on both faces): ``m = 2·mu·F / g``.
-
-The effective lever ``shaft torque / fingertip force`` and the drive-rod tension ``F_rod = tau·G/r_p`` are shown
-too: they are what the finger structure would have to carry for the brake to be the limit. Static, frictionless
-contact (pad sliding friction while the load pulls would shift the figure by roughly ±mu·l_t/l_n).
+Each shaft torque becomes a fingertip force by virtual work,
+:meth:`FingerKinematics.fingertip_force_from_shaft_torque`, at the contact pose of the default object along its
+contact normal (return springs included). A hook grip (the load hangs on the fingertip, pulling along the contact
+normal) is limited by brake, gear and rod: ``m = F / g``; static pad friction could only help it (by at most
+``mu l_t / l_n``), so the figure is frictionless. The study prints every limit and which one sets each mass, for
+the Table 2 geometries at the default spring clamp force, for the default brake at a few other poses, and with
+a self-locking gear.
 """
 
 from __future__ import annotations
@@ -29,9 +36,10 @@ from pathlib import Path
 import numpy as np
 
 from prosthesis_base.params import replace
-from prosthesis_sim.models.brake import BrakeParams, paper_static_torque, ring_static_torque, table2_rows
+from prosthesis_sim.models.brake import paper_static_torque, ring_static_torque, table2_rows
 from prosthesis_sim.models.contact import penetration
 from prosthesis_sim.models.kinematics import FingerKinematics
+from prosthesis_sim.models.transmission import DrivetrainStrength, drivetrain_strength
 from prosthesis_sim.plant import PlantConfig
 
 G_ACC = 9.80665  #: standard gravity [m/s^2]
@@ -40,21 +48,42 @@ POSES_DEG = (25.0, 30.0, 45.0, 60.0)  #: extra MCP angles for the pose dependenc
 
 
 @dataclass(frozen=True)
+class Limit:
+    """One part of the drive train and the fingertip force [N] (along the contact normal) at which it gives."""
+
+    name: str
+    force: float
+    detail: str
+
+    @property
+    def hook_mass(self) -> float:
+        return self.force / G_ACC
+
+
+@dataclass(frozen=True)
 class HoldingRow:
-    """One Table 2 geometry at the default clamp force, carried to the fingertip at the contact pose."""
+    """One Table 2 geometry at the default clamp force: what the brake alone holds at the contact pose."""
 
     n: int
     r_int: float  #: [m]
     r_out: float  #: [m]
     torque_paper: float  #: paper-convention holding torque [N*m] (> 0)
     torque_ring: float  #: ring-area holding torque [N*m] (> 0)
-    force_paper: float  #: fingertip force the paper torque holds [N]
+    force_paper: float  #: fingertip force the paper torque holds through the back-driven gear [N]
     force_ring: float  #: fingertip force the ring torque holds [N]
-    mass_paper: float  #: hook-grip mass [kg]
-    mass_ring: float  #: hook-grip mass [kg]
-    friction_mass_ring: float  #: opposed friction-grip mass 2 mu F / g [kg]
-    lever: float  #: effective lever shaft torque / fingertip force (ring) [m]
-    rod_tension: float  #: drive-rod tension at the ring torque [N]
+    mass_paper: float  #: hook-grip mass, brake only [kg]
+    mass_ring: float  #: hook-grip mass, brake only [kg]
+    rod_tension: float  #: rod tension at which the ring brake slips [N]
+    gear_torque: float  #: gear output torque at which the ring brake slips [N*m]
+
+
+@dataclass(frozen=True)
+class Grip:
+    """A grip's held mass and the limit that sets it."""
+
+    mass: float  #: [kg]
+    force: float  #: fingertip force along the normal [N] (friction grip: the squeeze N)
+    limit: str
 
 
 @dataclass(frozen=True)
@@ -64,9 +93,14 @@ class HoldingStudy:
     contact_normal: tuple[float, float, float]
     clamp_force: float  #: [N]
     friction_coefficient: float  #: brake
-    object_friction: float
+    object_friction: float  #: pad/object
+    backdrive_efficiency: float
     default_torque: float  #: the default brake's holding torque [N*m]
-    default_force: float  #: its fingertip force at contact [N]
+    limits: tuple[Limit, ...]  #: brake, gear, rod and motor squeeze for the default brake
+    hook: Grip
+    friction_grip: Grip
+    self_locking_hook: Grip  #: the same with a self-locking gear (no brake needed)
+    squeeze_gear_torque: float  #: gear output torque while the motor squeezes at pull-out [N*m]
     pose_forces: tuple[tuple[float, float], ...]  #: (q1 [rad], fingertip force of the default brake [N])
     gear_for_paper: tuple[float, float]  #: gear ratios at which the default brake holds exactly 20 and 25 kg
 
@@ -91,78 +125,159 @@ def contact_pose(kin: FingerKinematics, cfg: PlantConfig) -> tuple[float, tuple[
     return hi, depth(hi)[1]
 
 
-def study(cfg: PlantConfig | None = None) -> HoldingStudy:
+def brake_shaft_torque(holding_torque: float, backdrive_efficiency: float) -> float:
+    """Shaft torque, as an ideal gear reflects the load, that a brake of ``holding_torque`` holds through a
+    back-driven gear of efficiency ``eta_b`` [N*m] (infinite for a self-locking gear)."""
+    return math.inf if backdrive_efficiency == 0.0 else holding_torque / backdrive_efficiency
+
+
+def sliding_share(kin: FingerKinematics, q1: float, normal: tuple[float, float, float], mu: float) -> float:
+    """``l_n / (l_n + mu l_t)``: the part of the squeezing torque left for the normal force when the pad slides
+    on the object with friction ``mu`` (normal and tangential levers of the tip motion per q1)."""
+    dp = kin.fingertip_velocity_per_q1(q1)
+    l_n = -float(normal[0] * dp[0] + normal[1] * dp[1])
+    l_t = abs(float(normal[0] * dp[1] - normal[1] * dp[0]))
+    return l_n / (l_n + mu * l_t)
+
+
+def squeeze_torque(cfg: PlantConfig) -> float:
+    """Shaft torque an ideal gear would need for what the motor delivers at pull-out through the real one:
+    ``eta (Km I - T_coulomb - T_detent)`` [N*m]."""
+    m = cfg.motor
+    return m.gear_efficiency * (m.torque_constant * cfg.driver.current_limit - m.coulomb_friction - m.detent_torque)
+
+
+def drivetrain_limits(cfg: PlantConfig, strength: DrivetrainStrength, kin: FingerKinematics, q1c: float,
+                      normal: tuple[float, float, float], brake_torque: float) -> tuple[Limit, ...]:
+    """Brake (through the back-driven gear), gear rating, rod yield and the motor's squeeze, as fingertip forces."""
+    f, motor = cfg.finger, cfg.motor
+
+    def tip(shaft: float) -> float:
+        return math.inf if math.isinf(shaft) else kin.fingertip_force_from_shaft_torque(shaft, q1c, normal)
+
+    eta_b = motor.gear_backdrive_efficiency
+    squeeze = squeeze_torque(cfg)
+    slide = sliding_share(kin, q1c, normal, cfg.obj.friction_coefficient)
+    return (
+        Limit("brake", tip(brake_shaft_torque(brake_torque, eta_b)),
+              f"{brake_torque:.3f} N*m through the back-driven gear (eta_b {eta_b:g})"),
+        Limit("gear rating", tip(strength.gear_rated_torque / f.gear_ratio),
+              f"{strength.gear_rated_torque:g} N*m output torque"),
+        Limit("rod yield", tip(strength.rod_yield_force * f.pulley_radius / f.gear_ratio),
+              f"{strength.rod_yield_force:.0f} N tension ({strength.rod_diameter * 1e3:g} mm, "
+              f"{strength.rod_yield_strength / 1e6:g} MPa)"),
+        Limit("motor squeeze", tip(squeeze) * slide,
+              f"{squeeze:.3f} N*m at pull-out through the gear (eta {motor.gear_efficiency:g}), pad sliding "
+              f"(mu {cfg.obj.friction_coefficient:g}) takes {(1 - slide) * 100:.0f} %"),
+    )
+
+
+def hook_grip(limits: tuple[Limit, ...]) -> Grip:
+    """The load on the fingertip: brake, gear and rod must all hold it."""
+    binding = min((lim for lim in limits if lim.name != "motor squeeze"), key=lambda lim: lim.force)
+    return Grip(binding.hook_mass, binding.force, binding.name)
+
+
+def friction_grip(limits: tuple[Limit, ...], mu: float) -> Grip:
+    """An opposed grip held by pad friction: the squeeze the motor put in, if brake, gear and rod keep it."""
+    binding = min(limits, key=lambda lim: lim.force)
+    return Grip(2.0 * mu * binding.force / G_ACC, binding.force, binding.name)
+
+
+def study(cfg: PlantConfig | None = None, strength: DrivetrainStrength | None = None) -> HoldingStudy:
     cfg = cfg or PlantConfig.from_files()
-    brake: BrakeParams = cfg.brake
-    kin = FingerKinematics(cfg.finger)
+    strength = strength or drivetrain_strength()
+    brake, finger, motor = cfg.brake, cfg.finger, cfg.motor
+    kin = FingerKinematics(finger)
     q1c, normal = contact_pose(kin, cfg)
     clamp, mu = brake.spring_force, brake.friction_coefficient
-    mu_obj = cfg.obj.friction_coefficient
-    faces = brake.friction_faces
+    eta_b = motor.gear_backdrive_efficiency
 
     def tip(torque: float) -> float:
-        return kin.fingertip_force_from_shaft_torque(torque, q1c, normal)
+        return kin.fingertip_force_from_shaft_torque(brake_shaft_torque(torque, eta_b), q1c, normal)
 
     rows = []
     for r in table2_rows(brake.paper_pressure_friction, mu):
-        tp = faces * paper_static_torque(clamp, mu, r.r_int, r.r_out)
-        tr = faces * ring_static_torque(clamp, mu, r.r_int, r.r_out)
-        fp, fr = tip(tp), tip(tr)
-        rows.append(HoldingRow(r.n, r.r_int, r.r_out, tp, tr, fp, fr, fp / G_ACC, fr / G_ACC,
-                               2.0 * mu_obj * fr / G_ACC, tr / fr, tr / kin.drive_per_motor))
+        tp = brake.friction_faces * paper_static_torque(clamp, mu, r.r_int, r.r_out)
+        tr = brake.friction_faces * ring_static_torque(clamp, mu, r.r_int, r.r_out)
+        shaft = brake_shaft_torque(tr, eta_b)
+        rows.append(HoldingRow(r.n, r.r_int, r.r_out, tp, tr, tip(tp), tip(tr), tip(tp) / G_ACC, tip(tr) / G_ACC,
+                               shaft / kin.drive_per_motor, shaft * finger.gear_ratio))
     t0 = brake.full_holding_torque
-    f0 = tip(t0)
-    poses = [(q1c, f0)]
+    limits = drivetrain_limits(cfg, strength, kin, q1c, normal, t0)
+    locked = drivetrain_limits(replace(cfg, motor=replace(motor, gear_backdrive_efficiency=0.0)), strength, kin,
+                               q1c, normal, t0)
+    poses = [(q1c, tip(t0))]
     for deg in POSES_DEG:
         q1 = math.radians(deg)
         if kin.q1_min < q1 <= kin.q1_max:
-            poses.append((q1, kin.fingertip_force_from_shaft_torque(t0, q1)))
+            poses.append((q1, kin.fingertip_force_from_shaft_torque(brake_shaft_torque(t0, eta_b), q1)))
     poses.sort()
-    # F is affine in G (the spring term does not scale): G for a wanted F at the contact pose
-    spring_part = tip(0.0)
-    per_gear = (f0 - spring_part) / cfg.finger.gear_ratio
+    # F is affine in G (the spring term does not scale): G at which the brake alone holds a wanted F at contact
+    spring_part = kin.fingertip_force_from_shaft_torque(0.0, q1c, normal)
+    per_gear = (tip(t0) - spring_part) / finger.gear_ratio
     gears = tuple((m * G_ACC - spring_part) / per_gear for m in PAPER_MASS)
-    return HoldingStudy(tuple(rows), q1c, normal, clamp, mu, mu_obj, t0, f0, tuple(poses),
+    return HoldingStudy(tuple(rows), q1c, normal, clamp, mu, cfg.obj.friction_coefficient, eta_b, t0, limits,
+                        hook_grip(limits), friction_grip(limits, cfg.obj.friction_coefficient), hook_grip(locked),
+                        squeeze_torque(cfg) * finger.gear_ratio, tuple(poses),
                         (gears[0], gears[1]))
 
 
-def report(s: HoldingStudy, cfg: PlantConfig) -> list[str]:
-    f = cfg.finger
+def _table_lines(s: HoldingStudy) -> list[str]:
     lines = [
-        f"Brake holding through the transmission: gear {f.gear_ratio:g}, pulley {f.pulley_radius * 1e3:g} mm, "
-        f"crank {f.crank_radius * 1e3:g} mm; object {cfg.obj.name} touched at q1 = "
-        f"{math.degrees(s.contact_q1):.2f} deg",
-        f"clamp force k*h = {s.clamp_force:g} N, brake mu = {s.friction_coefficient:g}, "
-        f"{cfg.brake.friction_faces} face(s); hook grip m = F/g; friction grip (opposed, object mu "
-        f"{s.object_friction:g}) m = 2 mu F/g",
+        f"Table 2 brakes alone (clamp force k*h = {s.clamp_force:g} N, brake mu = {s.friction_coefficient:g}), "
+        f"through the back-driven gear (eta_b {s.backdrive_efficiency:g}), hook grip m = F/g:",
         f"{'n':>2} {'R_int cm':>8} {'R_out cm':>8} {'T paper':>8} {'T ring':>7} {'F paper N':>9} {'F ring N':>8} "
-        f"{'hook kg':>8} {'hook kg':>8} {'friction':>8} {'lever':>6} {'rod N':>7}",
-        f"{'':>2} {'':>8} {'':>8} {'N*m':>8} {'N*m':>7} {'':>9} {'':>8} {'(paper)':>8} {'(ring)':>8} "
-        f"{'kg ring':>8} {'mm':>6} {'(ring)':>7}",
+        f"{'kg paper':>8} {'kg ring':>8} {'rod N':>7} {'gear N*m':>8}",
     ]
     for r in s.rows:
         lines.append(
             f"{r.n:2d} {r.r_int * 100:8.2f} {r.r_out * 100:8.2f} {r.torque_paper:8.3f} {r.torque_ring:7.3f} "
             f"{r.force_paper:9.0f} {r.force_ring:8.0f} {r.mass_paper:8.1f} {r.mass_ring:8.1f} "
-            f"{r.friction_mass_ring:8.1f} {r.lever * 1e3:6.2f} {r.rod_tension:7.0f}")
-    lo, hi = PAPER_MASS
-    per_rod = f.gear_ratio / f.pulley_radius  # rod tension per shaft torque [1/m]
-    masses = [r.mass_ring for r in s.rows] + [r.mass_paper for r in s.rows]
-    verdict = "CONFIRMED" if min(masses) >= lo else "REFUTED"
+            f"{r.rod_tension:7.0f} {r.gear_torque:8.1f}")
+    return lines
+
+
+def _limit_lines(s: HoldingStudy, cfg: PlantConfig, strength: DrivetrainStrength) -> list[str]:
+    lines = [f"Limits of the default drive train at the contact pose (default brake {s.default_torque:.4f} N*m), "
+             "as fingertip force along the contact normal:"]
+    for lim in s.limits:
+        lines.append(f"  {lim.name:<14} {lim.force:9.1f} N = {lim.hook_mass:7.2f} kg hook  ({lim.detail})")
     lines += [
-        f"default brake: {s.default_torque:.4f} N*m -> {s.default_force:.0f} N at the fingertip "
-        f"= {s.default_force / G_ACC:.1f} kg hook grip; effective lever "
-        f"{s.default_torque / s.default_force * 1e3:.2f} mm (20-25 kg would need "
-        f"{s.default_torque / (hi * G_ACC) * 1e3:.1f}-{s.default_torque / (lo * G_ACC) * 1e3:.1f} mm)",
-        "pose dependence (default brake, along the tip motion; contact pose along its normal): "
+        f"hook grip: {s.hook.mass:.2f} kg ({s.hook.force:.1f} N), set by the {s.hook.limit}",
+        f"friction grip (opposed, pad mu {s.object_friction:g}): squeeze {s.friction_grip.force:.1f} N set by the "
+        f"{s.friction_grip.limit}, held by pad friction: 2 mu N / g = {s.friction_grip.mass:.2f} kg",
+        f"with a self-locking gear (eta_b = 0) no brake is needed: hook grip {s.self_locking_hook.mass:.2f} kg, set "
+        f"by the {s.self_locking_hook.limit}",
+    ]
+    rod = s.squeeze_gear_torque / cfg.finger.pulley_radius
+    if s.squeeze_gear_torque > strength.gear_rated_torque or rod > strength.rod_yield_force:
+        lines.append(f"WARNING: the motor squeezing at pull-out drives the gear with {s.squeeze_gear_torque:.1f} N*m "
+                     f"(x{s.squeeze_gear_torque / strength.gear_rated_torque:.1f} its rating) and pulls the rod with "
+                     f"{rod:.0f} N (x{rod / strength.rod_yield_force:.1f} its yield): limit the current while "
+                     "squeezing or choose a stronger gear and rod.")
+    return lines
+
+
+def report(s: HoldingStudy, cfg: PlantConfig, strength: DrivetrainStrength | None = None) -> list[str]:
+    strength = strength or drivetrain_strength()
+    f = cfg.finger
+    brake_only = [r.mass_ring for r in s.rows] + [r.mass_paper for r in s.rows]
+    lo, hi = PAPER_MASS
+    verdict = "CONFIRMED" if s.hook.mass >= lo else "REFUTED"
+    lines = [
+        f"Holding through the transmission: gear {f.gear_ratio:g} (eta {cfg.motor.gear_efficiency:g}, back-driven "
+        f"{cfg.motor.gear_backdrive_efficiency:g}), pulley {f.pulley_radius * 1e3:g} mm, crank "
+        f"{f.crank_radius * 1e3:g} mm; object {cfg.obj.name} touched at q1 = {math.degrees(s.contact_q1):.2f} deg",
+        *_table_lines(s),
+        *_limit_lines(s, cfg, strength),
+        "pose dependence (default brake alone, along the tip motion; contact pose along its normal): "
         + ", ".join(f"{math.degrees(q):.1f} deg: {F:.0f} N" for q, F in s.pose_forces),
-        f"{verdict} (as a lower bound): the paper's 20-25 kg. Every Table 2 brake holds "
-        f"{min(masses):.0f}-{max(masses):.0f} kg hook grip through this transmission, i.e. the brake is not the "
-        f"limit: the finger would carry {min(r.force_paper for r in s.rows):.0f}-"
-        f"{max(r.force_ring for r in s.rows):.0f} N at the tip and a rod tension of "
-        f"{min(r.torque_paper for r in s.rows) * per_rod:.0f}-{max(r.rod_tension for r in s.rows):.0f} N. "
-        f"Exactly 20-25 kg would be the brake limit at gear {s.gear_for_paper[0]:.1f}-{s.gear_for_paper[1]:.1f} "
-        f"(pulley {f.pulley_radius * 1e3:g} mm).",
+        f"{verdict}: the paper's 20-25 kg. Every Table 2 brake alone would hold {min(brake_only):.0f}-"
+        f"{max(brake_only):.0f} kg through this transmission (exactly {lo:g}-{hi:g} kg at gear "
+        f"{s.gear_for_paper[0]:.1f}-{s.gear_for_paper[1]:.1f}), but the finger holds {s.hook.mass:.1f} kg on the "
+        f"fingertip (the {s.hook.limit} sets it) and {s.friction_grip.mass:.1f} kg by friction (the "
+        f"{s.friction_grip.limit}): the brake is not what limits the held mass.",
     ]
     return lines
 
@@ -175,35 +290,37 @@ def plot(path: Path, s: HoldingStudy, cfg: PlantConfig) -> None:
 
     kin = FingerKinematics(cfg.finger)
     brake = cfg.brake
+    eta_b = s.backdrive_efficiency
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     for r_int, colour in ((0.005, "tab:blue"), (0.0075, "tab:orange")):
         r_out = np.linspace(0.015, 0.026, 60)
         for fn, ls, label in ((ring_static_torque, "-", "ring"), (paper_static_torque, "--", "paper")):
-            m = [kin.fingertip_force_from_shaft_torque(
-                brake.friction_faces * fn(s.clamp_force, s.friction_coefficient, r_int, ro), s.contact_q1,
-                s.contact_normal) / G_ACC for ro in r_out]
-            ax1.plot(r_out * 100, m, color=colour, ls=ls, label=f"{label}, R_int {r_int * 100:g} cm")
-    ax1.plot([r.r_out * 100 for r in s.rows], [r.mass_ring for r in s.rows], "ko", label="Table 2 rows (ring)")
-    ax1.plot([r.r_out * 100 for r in s.rows], [r.mass_paper for r in s.rows], "k^", label="Table 2 rows (paper)")
+            m = [kin.fingertip_force_from_shaft_torque(brake_shaft_torque(
+                brake.friction_faces * fn(s.clamp_force, s.friction_coefficient, r_int, ro), eta_b),
+                s.contact_q1, s.contact_normal) / G_ACC for ro in r_out]
+            ax1.plot(r_out * 100, m, color=colour, ls=ls, label=f"brake alone, {label}, R_int {r_int * 100:g} cm")
+    for lim, ls in zip(s.limits[1:3], (":", "-."), strict=True):
+        ax1.axhline(lim.hook_mass, color="k", ls=ls, label=f"{lim.name}: {lim.hook_mass:.1f} kg")
     ax1.axhspan(*PAPER_MASS, color="tab:red", alpha=0.2, label="paper: 20-25 kg")
     ax1.set_xlabel("R_out [cm]")
     ax1.set_ylabel("hook-grip mass held [kg]")
-    ax1.set_title(f"Brake-held mass at contact (clamp {s.clamp_force:g} N, G {cfg.finger.gear_ratio:g})")
-    ax1.set_ylim(bottom=0)
-    ax1.grid(True, alpha=0.3)
+    ax1.set_yscale("log")
+    ax1.set_title(f"Held mass at contact (clamp {s.clamp_force:g} N, G {cfg.finger.gear_ratio:g})")
+    ax1.grid(True, which="both", alpha=0.3)
     ax1.legend(fontsize=7)
-    gears = np.linspace(5, 80, 100)
+    gears = np.linspace(5, 100, 96)
     for r in (s.rows[0], s.rows[-1]):
         masses = []
         for gr in gears:
             k = FingerKinematics(replace(cfg.finger, gear_ratio=float(gr)))
-            masses.append(k.fingertip_force_from_shaft_torque(r.torque_ring, s.contact_q1, s.contact_normal) / G_ACC)
-        ax2.plot(gears, masses, label=f"row {r.n}: ring {r.torque_ring:.2f} N*m")
+            masses.append(k.fingertip_force_from_shaft_torque(brake_shaft_torque(r.torque_ring, eta_b), s.contact_q1,
+                                                              s.contact_normal) / G_ACC)
+        ax2.plot(gears, masses, label=f"row {r.n}: ring {r.torque_ring:.2f} N*m, brake alone")
     ax2.axhspan(*PAPER_MASS, color="tab:red", alpha=0.2, label="paper: 20-25 kg")
     ax2.axvline(cfg.finger.gear_ratio, color="k", ls=":", label="default gear")
     ax2.set_xlabel(f"gear ratio (pulley {cfg.finger.pulley_radius * 1e3:g} mm)")
     ax2.set_ylabel("hook-grip mass held [kg]")
-    ax2.set_title("Mass held against gear ratio")
+    ax2.set_title("Mass the brake holds against gear ratio")
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=7)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -219,9 +336,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    cfg = PlantConfig.from_files(args.params_file)
-    s = study(cfg)
-    for line in report(s, cfg):
+    files = [*args.presets, *args.params_file]  # the shipped presets (set by the `prosthesis` CLI), then the user's
+    cfg = PlantConfig.from_files(files)
+    strength = drivetrain_strength(files)
+    s = study(cfg, strength)
+    for line in report(s, cfg, strength):
         print(line)
     plot(args.output, s, cfg)
     print(f"wrote {args.output}")

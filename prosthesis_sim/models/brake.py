@@ -383,6 +383,14 @@ class Brake:
         """State at the end of the last step (or the initial state)."""
         return self._state
 
+    def retune(self, params: BrakeParams) -> None:
+        """Take new parameters between two steps, keeping the coil current, the command, the watchdog's clock
+        and trip, and the dissipated energy; the holding torque follows the new geometry and springs at once."""
+        self.params = params
+        self._tau_on = params.coil_rise_time_constant
+        self._tau_off = params.coil_decay_time_constant
+        self._state = self._evaluate()
+
     def command(self, engage: bool) -> None:
         """Engage (coil off, hold) or release (coil on). Any command feeds the watchdog."""
         self._energized = not engage

@@ -1,16 +1,30 @@
 """Contact between the fingertip pad and the grasped object (section 4's "interaction with the object").
 
-- Geometry: the object is a cylinder (axis +z, infinite length) or a sphere with its centre at ``position``
-  in the palm frame; the fingertip is a pad sphere of radius ``pad_radius`` centred at the distal tip point.
-  Only the pad touches: contact of the other phalanges with the object is not modelled.
-- Normal force (Hunt-Crossley): ``f_n = k x^n (1 + d xdot)`` for penetration ``x > 0`` and penetration rate
-  ``xdot``, clamped at zero so the object never pulls the finger (no adhesion).
+- Geometry (:func:`contact_normal`): the object is a cylinder (axis +z, infinite length) or a sphere with its
+  centre at ``position`` in the palm frame; the fingertip is a pad sphere of radius ``pad_radius`` centred at
+  the distal tip point. Only the pad touches: contact of the other phalanges with the object is not modelled.
+- Normal force (:func:`normal_force`): Hunt-Crossley ``f_n = k x^n (1 + d xdot)`` for penetration ``x > 0`` and
+  penetration rate ``xdot``, with a Maxwell branch for viscoelastic objects and pads (a standard linear solid,
+  ``relaxation_fraction`` g, ``relaxation_time`` tau, linear law n = 1 only)::
+
+      f_n = max(0, k x (1 + d xdot) - g k r),    dr/dt = (u - r) / tau,    u = max(x, g r)
+
+  ``k`` is the instantaneous stiffness: an equilibrium spring ``(1 - g) k`` in parallel with a spring ``g k`` in
+  series with a dashpot ``g k tau`` whose displacement is ``r``, the *relaxed indentation* (an integrator state).
+  Held at a fixed penetration the force relaxes from ``k x`` to ``(1 - g) k x`` with time constant tau. ``u`` is
+  where the object's surface is: at the pad while they touch, and, once the pad has left faster than the
+  material recovers, at the free surface ``g r`` where the two springs balance (the surface recovers with time
+  constant ``tau / (1 - g)``). The force is clamped at zero, so the object never pulls the finger (no adhesion).
+  Energy: the object stores ``V = (1 - g) k u^2 / 2 + g k (u - r)^2 / 2`` (:func:`contact_potential`) and
+  dissipates ``g k (u - r)^2 / tau + k x d xdot^2 >= 0``; with no penetration and a relaxed object (r = 0) there
+  is neither force nor stored energy. Elastic objects (g = 0) keep r = 0 and ``V = k x^(n+1) / (n+1)``.
 - Tangential force: an elastic bristle (stiffness ``tangential_stiffness``, damping ``tangential_damping``)
   sticks the pad to the surface; when its force would exceed ``friction_coefficient * f_n`` the bristle is
-  cut back to the friction cone and the pad slips (Coulomb friction with stiction). Friction acts along the
-  in-plane tangent ``t = e_z x n``; for a sphere off the finger plane the out-of-plane tangential component is
-  frictionless.
+  cut back to the friction cone (:func:`bristle_update`) and the pad slips (Coulomb friction with stiction,
+  :func:`tangential_force`). Friction acts along the in-plane tangent ``t = e_z x n``; for a sphere off the
+  finger plane the out-of-plane tangential component is frictionless.
 
+The finger integrator (:mod:`prosthesis_sim.models.finger`) calls these plain-float functions in its hot path.
 Presets (REFERENCE.md section 4) live in ``config/objects.yaml`` and load with :func:`object_preset`.
 Stiffness values there are nominal ``N/mm`` at 1 mm penetration; ``contact_stiffness`` is the SI constant of
 the power law, ``k = k_nominal * (1 mm)^(1 - n)`` [N/m^n].
@@ -47,12 +61,25 @@ class ObjectParams:
     friction_coefficient: float = param(0.8, "Coulomb friction coefficient pad/object", "", 0.0, 3.0)
     tangential_stiffness: float = positive(2.0e4, "stiction bristle stiffness", "N/m")
     tangential_damping: float = param(5.0, "stiction bristle damping", "N*s/m", 0.0)
+    relaxation_fraction: float = param(
+        0.0,
+        "viscoelastic objects and pads: fraction g of the instantaneous force that relaxes away under a held "
+        "penetration (standard linear solid; 0 = elastic)",
+        "", 0.0, 1.0, high_open=True,
+    )
+    relaxation_time: float = positive(5.0, "time constant tau of that relaxation (Maxwell branch)", "s")
     mass: float = param(0.3, "object mass (for holding studies)", "kg", 0.0)
 
     def __post_init__(self) -> None:
         validate(self)
         require(
             len(self.position) in (2, 3), "position", list(self.position), "[x, y] or [x, y, z] in the palm frame", "m"
+        )
+        require(
+            self.relaxation_fraction == 0.0 or self.contact_exponent == 1.0,
+            "relaxation_fraction",
+            self.relaxation_fraction,
+            f"a viscoelastic object needs the linear law contact_exponent = 1 (has {self.contact_exponent:g})",
         )
 
     @property
@@ -61,19 +88,45 @@ class ObjectParams:
         return (float(p[0]), float(p[1]), float(p[2]) if len(p) > 2 else 0.0)
 
 
-def hunt_crossley(stiffness: float, exponent: float, damping: float, depth: float, depth_rate: float) -> float:
-    """Hunt-Crossley normal force ``k x^n (1 + d xdot)`` [N], never negative (zero out of contact)."""
+def contact_normal(dx: float, dy: float, dz: float, cylinder: bool, reach: float
+                   ) -> tuple[float, float, float, float]:
+    """Penetration depth [m] (> 0: overlap) and unit normal from the object toward the pad centre.
+
+    ``(dx, dy, dz)``: pad centre minus object centre [m]; a cylinder ignores ``dz`` (axis +z). ``reach``: object
+    radius plus pad radius [m].
+    """
+    if cylinder:
+        dz = 0.0
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if dist < 1e-12:
+        return reach, 0.0, -1.0, 0.0
+    return reach - dist, dx / dist, dy / dist, dz / dist
+
+
+def normal_force(stiffness: float, exponent: float, damping: float, relaxation: float, depth: float,
+                 depth_rate: float, relaxed: float) -> float:
+    """Normal force [N] ``max(0, k x^n (1 + d xdot) - g k r)`` (module docstring), zero without overlap."""
     if depth <= 0.0:
         return 0.0
-    force = stiffness * depth**exponent * (1.0 + damping * depth_rate)
+    elastic = stiffness * depth if exponent == 1.0 else stiffness * depth**exponent
+    force = elastic * (1.0 + damping * depth_rate) - relaxation * stiffness * relaxed
     return force if force > 0.0 else 0.0
 
 
-def hunt_crossley_potential(stiffness: float, exponent: float, depth: float) -> float:
-    """Elastic energy stored by the Hunt-Crossley spring, ``k x^(n+1) / (n+1)`` [J]."""
-    if depth <= 0.0:
-        return 0.0
-    return float(stiffness * depth ** (exponent + 1.0) / (exponent + 1.0))
+def relaxation_rate(relaxation: float, time_constant: float, depth: float, relaxed: float) -> float:
+    """``dr/dt = (max(x, g r) - r) / tau`` [m/s]: the Maxwell dashpot follows the object's surface."""
+    surface = depth if depth > relaxation * relaxed else relaxation * relaxed
+    return (surface - relaxed) / time_constant
+
+
+def contact_potential(stiffness: float, exponent: float, relaxation: float, depth: float, relaxed: float) -> float:
+    """Elastic energy stored in the object [J]: ``k x^(n+1) / (n+1)``, or with a Maxwell branch
+    ``(1 - g) k u^2 / 2 + g k (u - r)^2 / 2`` at the surface position ``u = max(x, g r)``."""
+    if relaxation == 0.0:
+        return float(stiffness * depth ** (exponent + 1.0) / (exponent + 1.0)) if depth > 0.0 else 0.0
+    surface = max(depth, relaxation * relaxed)
+    stretch = surface - relaxed
+    return 0.5 * stiffness * ((1.0 - relaxation) * surface * surface + relaxation * stretch * stretch)
 
 
 def penetration(
@@ -81,12 +134,9 @@ def penetration(
 ) -> tuple[float, tuple[float, float, float]]:
     """Penetration depth [m] (> 0 in contact) and unit normal from the object toward the pad centre."""
     cx, cy, cz = obj.center
-    dx, dy = pad_center[0] - cx, pad_center[1] - cy
-    dz = 0.0 if obj.shape == "cylinder" else pad_center[2] - cz
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if dist < 1e-12:
-        return obj.radius + pad_radius, (0.0, -1.0, 0.0)
-    return obj.radius + pad_radius - dist, (dx / dist, dy / dist, dz / dist)
+    depth, nx, ny, nz = contact_normal(pad_center[0] - cx, pad_center[1] - cy, pad_center[2] - cz,
+                                       obj.shape == "cylinder", obj.radius + pad_radius)
+    return depth, (nx, ny, nz)
 
 
 def bristle_update(

@@ -43,9 +43,9 @@ class DriverParams:
     """Driver electronics and motion limits of the ``stepper_driver`` node (ROS parameter names)."""
 
     supply_voltage: float = positive(24.0, "bridge supply voltage; phase voltage saturates at +-this", "V", 1000.0)
-    current_limit: float = positive(1.5, "phase current amplitude the chopper regulates to", "A", 100.0)
+    current_limit: float = positive(1.7, "phase current amplitude the chopper regulates to", "A", 100.0)
     microsteps: int = param(16, "micro-steps per full step (1, 2, 4, 8, 16 or 32)", "", 1, 32)
-    gear_ratio: float = positive(1.0, "motor turns per gear output turn (carried for the rod kinematics)", "", 1e4)
+    gear_ratio: float = positive(70.0, "motor turns per gear output turn (carried for the rod kinematics)", "", 1e4)
     max_speed: float = positive(60.0, "driver's rotor speed limit of the step generator", "rad/s", 1e5)
     max_acceleration: float = positive(3000.0, "driver's rotor acceleration limit of the step generator",
                                        "rad/s^2", 1e8)
@@ -53,6 +53,9 @@ class DriverParams:
                          choices=("averaged", "pwm"))
     current_loop_time_constant: float = positive(100e-6, "closed-loop time constant of the averaged current loop",
                                                  "s", 1.0)
+    back_emf_compensation: float = param(
+        0.0, "fraction of the phase back-EMF the current regulator feeds forward (0: chopper without, 1: ideal "
+        "current source)", "", 0.0, 1.0)
     pwm_frequency: float = positive(20e3, "chopper PWM frequency (chopper = pwm)", "Hz", 1e7)
     substep: float = positive(70e-6, "largest internal integration sub-step (15 per 1 ms)", "s", 1e-2)
     solver: str = param("direct", "sin/cos evaluation of eq. (1): direct, or recurrent approximation eq. (2)",
@@ -72,11 +75,6 @@ def microstep_angle(rotor_teeth: int, microsteps: int) -> float:
     return 0.5 * math.pi / (rotor_teeth * microsteps)
 
 
-def microstep_index(angle: float, rotor_teeth: int, microsteps: int) -> int:
-    """Index of the micro-step nearest to the rotor angle ``angle`` [rad]."""
-    return round(angle / microstep_angle(rotor_teeth, microsteps))
-
-
 def current_references(index: int, microsteps: int, current: float) -> tuple[float, float]:
     """Phase current references ``(i_a, i_b)`` [A] of micro-step ``index`` (sine/cosine table).
 
@@ -92,9 +90,12 @@ def current_references(index: int, microsteps: int, current: float) -> tuple[flo
 
 
 class StepGenerator:
-    """Trapezoidal position profile toward the latest valid command, within the driver's own limits.
+    """Time-optimal position profile toward the latest valid command, within the driver's own limits.
 
-    ``position`` and ``velocity`` are the commanded rotor angle [rad] and its rate [rad/s].
+    ``position`` and ``velocity`` are the commanded rotor angle [rad] and its rate [rad/s]. Each
+    :meth:`update` of ``h`` seconds moves the position by ``velocity * h`` after changing the velocity by at most
+    ``max_acceleration * h``; ``|velocity|`` never exceeds the speed limit (itself at most ``max_speed``), except
+    that a lowered limit is approached at the acceleration limit rather than jumped to.
     """
 
     def __init__(self, max_speed: float, max_acceleration: float, position: float = 0.0) -> None:
@@ -125,21 +126,61 @@ class StepGenerator:
     def update(self, h: float) -> float:
         """Advance the profile by ``h`` [s] and return the new commanded position [rad].
 
-        Velocity changes by at most ``max_acceleration*h`` per call and the position moves by ``v*h``; the
-        braking curve is the discrete one (from ``v = a h k`` the steps cover ``a h^2 k(k+1)/2``), so the profile
-        lands on the target without overshoot.
+        The discrete time-optimal (trapezoid or triangle) profile: the new velocity is the largest one toward the
+        target, within the speed limit and ``max_acceleration * h`` of the last, from which braking by
+        ``max_acceleration * h`` per step still stops exactly on the target (:func:`braking_speed`); the last step
+        lands on the target exactly. A target that can no longer be reached without overshoot (a new command
+        closer than the braking distance) is overshot at full deceleration and approached again.
         """
         error = self.target - self.position
-        v = self.velocity
+        direction = 1.0 if error >= 0.0 else -1.0
+        toward = direction * self.velocity  # current speed toward the target
         dv = self.max_acceleration * h
-        if abs(error) <= dv * h and abs(v) <= dv:
-            self.position = self.target  # lands on the target, at rest
-            self.velocity = 0.0
-            return self.position
-        # largest speed from which a deceleration of dv per step still stops within |error|
-        v_stop = dv * (math.sqrt(0.25 + 2.0 * abs(error) / (dv * h)) - 0.5)
-        v_des = math.copysign(min(self.speed_limit, v_stop), error)
-        v_new = min(max(v_des, v - dv), v + dv)
-        self.position += v_new * h
-        self.velocity = v_new
+        distance = direction * error
+        cruise = min(self.speed_limit, toward + dv)
+        if distance > h * cruise * (1.0 + 0.5 * cruise / dv):  # beyond any braking distance from ``cruise``
+            new = max(cruise, toward - dv)
+            self.position += direction * new * h
+        else:
+            new = self._braking_step(distance, direction, toward, dv, h)
+        self.velocity = direction * new
         return self.position
+
+    def _braking_step(self, distance: float, direction: float, toward: float, dv: float, h: float) -> float:
+        """Speed toward the target for this step near the braking curve; lands on the target when it can."""
+        reachable, lands = braking_speed(distance, dv, h)
+        wanted = min(reachable, self.speed_limit)
+        new = min(max(wanted, toward - dv), toward + dv)
+        if toward - dv > wanted and toward - dv - wanted <= _LANDING_TOLERANCE * dv:
+            new = wanted  # rounding only: the braking curve was followed exactly
+        if new == reachable and lands:
+            self.position = self.target
+        else:
+            self.position += direction * new * h
+        return new
+
+
+#: relative rounding (of ``max_acceleration * h``) accepted when following the braking curve
+_LANDING_TOLERANCE = 1e-9
+#: braking distance in units of ``dv * h`` beyond which :func:`braking_speed` uses the continuous limit
+_FAR = 1e30
+
+
+def braking_speed(distance: float, dv: float, h: float) -> tuple[float, bool]:
+    """Largest speed ``v`` [rad/s] for this step from which a discrete braking ``v - dv, v - 2 dv, ...`` still
+    stops within ``distance`` [rad], and whether this step then lands on it.
+
+    With ``m = floor(v/dv)`` braking steps after this one the distance covered is
+    ``h ((m + 1) v - dv m (m + 1)/2)``, continuous and increasing in ``v``; its inverse is piecewise linear.
+    ``m = 0`` means ``v < dv``: this step covers the whole distance and the next one stops.
+    """
+    e = distance / h  # as a speed
+    if e > _FAR * dv:  # far from braking: the continuous limit (relative error ~ 1/m, below rounding)
+        return math.sqrt(2.0 * e * dv), False
+    m = math.floor((math.sqrt(1.0 + 8.0 * e / dv) - 1.0) / 2.0)
+    # rounding of the square root: make dv m (m + 1)/2 <= e < dv (m + 1)(m + 2)/2 hold exactly
+    while m > 0 and dv * m * (m + 1) / 2.0 > e:
+        m -= 1
+    while dv * (m + 1) * (m + 2) / 2.0 <= e:
+        m += 1
+    return (e + dv * m * (m + 1) / 2.0) / (m + 1), m == 0

@@ -1,21 +1,28 @@
-"""The finger side of the plant: drive rod + rigidly coupled phalanges + contact, one integrator.
+"""The finger side of the plant: drive rod + coupled phalanges + contact, one integrator.
 
 :class:`FingerSide` is what the ``phalanx_dynamics`` node wraps. Its input per macro step is the drive-rod
 motor end ``x_drive = pulley_radius * theta / gear_ratio`` moving linearly ``x_drive + v_drive * t``; its
 output is the rod force and the load torque it puts on the motor shaft, ``tau_load = -F_rod r_p / G``.
 The node boundary sits at the compliant drive rod (REFERENCE.md section 5); the stiff contact stays inside.
 
-Equation of motion on the MCP angle q1 (rigid coupling rods, section 4 eq. 7-9 reduced, see phalanx.py)::
+Equation of motion on the MCP angle q1 (coupling rods, section 4 eq. 7-9 reduced, see phalanx.py)::
 
-    M_red(q1) qdd1 + 0.5 M_red'(q1) qd1^2 = F_rod r_c sin(q1) + Q_spring + Q_friction + Q_gravity + Q_contact
-    F_rod = k_rod (x_drive - s(q1)) + c_rod (v_drive - r_c sin(q1) qd1),   s = r_c (cos q1_0 - cos q1)
+    M_red(q1) qdd1 + 0.5 M_red'(q1) qd1^2 = F_rod s'(q1) + J^T tau_springs,friction + Q_gravity + Q_contact
+    F_rod = k_rod (x_drive - s(q1)) + c_rod (v_drive - s'(q1) qd1)
+
+with the coupling Jacobian ``J = dq/dq1`` and the drive-rod travel ``s(q1)`` of :meth:`FingerKinematics.pose`
+(four-bar rods and slider-crank by default, see kinematics.py). The state integrated is
+``(q1, qd1, bristle z, relaxed indentation r)``: the last is the Maxwell branch of a viscoelastic object
+(contact.py), so a node and the in-process reference integrate it identically and a retune keeps it.
 
 Integrator: classical RK4 with a fixed sub-step (``substep``, 0.1 ms default: 10 per 1 ms macro step). The
 stiffest preset (``rigid``, 100 N/mm) puts the fastest mode near 1 kHz; RK4 at 0.1 ms stays well inside
 its stability region (omega h ~ 0.6 < 2.8) and conserves energy to < 1e-6 relative over a free swing.
 After each sub-step the joint stop is applied as an inelastic clamp (position held at the limit, velocity into
 the limit set to zero: exact rest at the initial angles, no stiff penalty) and the stiction bristle is cut back
-to the friction cone (slip). The hot path is plain floats: no numpy, no allocation beyond float tuples.
+to the friction cone (slip). The hot path is plain floats: the q1-only terms come from :func:`pose_table`, a
+cubic-spline table of the closed-form :meth:`FingerKinematics.pose` (tested against it), and the contact from the
+contact laws of contact.py that the rest of the code uses (one copy of each formula).
 """
 
 from __future__ import annotations
@@ -25,11 +32,34 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from prosthesis_sim.models.contact import ObjectParams, hunt_crossley_potential, object_preset
-from prosthesis_sim.models.kinematics import FingerKinematics, FingerParams
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from prosthesis_sim.models.contact import (
+    ObjectParams,
+    bristle_update,
+    contact_normal,
+    contact_potential,
+    normal_force,
+    object_preset,
+    relaxation_rate,
+    tangential_force,
+)
+from prosthesis_sim.models.kinematics import (
+    RANGE_MARGIN,
+    FingerKinematics,
+    FingerParams,
+    Pose,
+    joint_friction_torque,
+    return_spring_torque,
+)
 from prosthesis_sim.models.phalanx import ReducedFinger
 
 __all__ = ["FingerParams", "FingerSide", "FingerState", "ObjectParams", "object_for"]
+
+#: what the kernel's ``evaluate`` returns: dq1/dt, dqd1/dt, dz/dt, dr/dt, normal force, tangential force (signed,
+#: along the tangent), rod force, penetration depth, contact normal (x, y, z), tangent (x, y)
+Evaluation = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -38,14 +68,15 @@ class FingerState:
 
     - ``positions`` [rad], ``velocities`` [rad/s]: one per joint name.
     - ``efforts`` [N*m]: torque the rods (drive rod through the crank, coupling rods) apply at each joint;
-      ``sum(c_i * efforts_i) = rod_force * r_c sin(q1)``. At the extension stop the stop reaction is taken at
-      the MCP, so the coupling rods show the distal springs' preload carried to it.
+      ``sum(J_i * efforts_i) = rod_force * ds/dq1`` (virtual work, ``J = dq/dq1``). At the extension stop the
+      stop reaction is taken at the MCP, so the coupling rods show the distal springs' preload carried to it.
     - ``rod_force`` [N]: drive-rod tension, > 0 pulls the finger closed.
     - ``motor_load_torque`` [N*m]: torque the rod puts on the motor shaft, ``-rod_force * r_p / G``.
     - ``contact_force`` [N]: force the pad exerts ON the object (3-vector); ``normal_force`` [N] >= 0 its normal
       part; ``tangential_force`` [N] >= 0 the magnitude of its friction part; ``slipping``: the bristle sits on the
-      friction cone; ``in_contact``: pad and object overlap.
+      friction cone; ``in_contact``: the pad reaches the object's surface.
     - ``fingertip_position`` [m]: pad centre (distal tip).
+    - ``object_relaxation`` [m]: relaxed indentation r of a viscoelastic object (0 for an elastic one).
     """
 
     time: float
@@ -62,6 +93,7 @@ class FingerState:
     in_contact: bool
     fingertip_position: tuple[float, float, float]
     contact_normal: tuple[float, float, float]
+    object_relaxation: float
 
 
 def object_for(finger: FingerParams, **overrides: Any) -> ObjectParams:
@@ -76,76 +108,36 @@ class FingerSide:
 
     def __init__(self, finger: FingerParams, obj: ObjectParams) -> None:
         self.finger = finger
-        self.obj = obj
         self.kinematics = FingerKinematics(finger)
-        self.reduced = ReducedFinger(finger)
-        red = self.reduced
-        n = finger.n_joints
-        c = finger.coupling_ratios
-        self._n = n
-        self._q10 = finger.initial_angles[0]
-        self._cos_q10 = math.cos(self._q10)
+        self.reduced = ReducedFinger(self.kinematics)
+        self._table = pose_table(finger, self.kinematics, self.reduced)  # object-independent
         self._q1_min = self.kinematics.q1_min
         self._q1_max = self.kinematics.q1_max
-        self._phi0 = tuple(red.phi0)
-        self._rate = tuple(red.rate)
-        self._lengths = tuple(float(x) for x in finger.link_lengths)
-        self._tip_terms = tuple(zip(self._lengths, self._phi0, self._rate, strict=True))
-        self._mass_a = red.a_const
-        pairs = []
-        idx = 0
-        for a in range(n):
-            for b in range(a + 1, n):
-                coeff, _alpha, sigma = red.pairs[idx]
-                pairs.append((a, b, coeff, coeff * sigma))
-                idx += 1
-        self._pairs = tuple(pairs)
-        self._k_spring = sum(ci * ci * k for ci, k in zip(c, finger.return_spring_stiffness, strict=True))
-        self._preload = sum(ci * p for ci, p in zip(c, finger.return_spring_preload, strict=True))
-        self._damp = sum(ci * ci * b for ci, b in zip(c, finger.joint_damping, strict=True))
-        self._v_fric = finger.friction_velocity
-        # joint i turns c_i times as fast as the MCP: its Coulomb torque mu_i tanh(c_i w / v), reduced by c_i
-        self._coulomb_terms = tuple((ci * mu, ci / self._v_fric)
-                                    for ci, mu in zip(c, finger.joint_friction, strict=True) if mu)
-        self._rc = finger.crank_radius
-        self._k_rod = finger.rod_stiffness
-        self._c_rod = finger.rod_damping
         self._torque_per_force = finger.pulley_radius / finger.gear_ratio
-        self._pad = finger.pad_radius
-        self._set_object(obj)
         self._obj_vel = (0.0, 0.0, 0.0)
+        self._set_object(obj)
         self.reset()
-
-    @property
-    def _kernel(self) -> _Kernel:
-        return self.__kernel
 
     def _set_object(self, obj: ObjectParams) -> None:
         self.obj = obj
         self._center = obj.center
-        self._reach = obj.radius + self._pad
-        self._cylinder = obj.shape == "cylinder"
-        self._k_c = obj.contact_stiffness
-        self._n_c = obj.contact_exponent
-        self._d_c = obj.contact_damping
-        self._mu = obj.friction_coefficient
-        self._k_t = obj.tangential_stiffness
-        self._c_t = obj.tangential_damping
-        self.__kernel = _Kernel(self)
+        self._kernel = _Kernel(self.finger, obj, self.kinematics, self._table)
 
     # --- state ----------------------------------------------------------------------------------
 
-    def reset(self, q1: float | None = None, velocity: float = 0.0, x_drive: float | None = None) -> FingerState:
-        """Put the finger at MCP angle ``q1`` [rad] (default: rest pose), MCP rate ``velocity`` [rad/s] and the
-        drive-rod motor end at ``x_drive`` [m] (default: where the rod is unstretched)."""
+    def reset(self, q1: float | None = None, velocity: float = 0.0, x_drive: float | None = None,
+              relaxation: float = 0.0) -> FingerState:
+        """Put the finger at MCP angle ``q1`` [rad] (default: rest pose), MCP rate ``velocity`` [rad/s], the
+        drive-rod motor end at ``x_drive`` [m] (default: where the rod is unstretched) and the object's relaxed
+        indentation at ``relaxation`` [m] (default: a rested object)."""
         self.time = 0.0
-        self._q1 = self._q10 if q1 is None else float(q1)
-        self._w = float(velocity)
-        self._z = 0.0
-        self._x_drive = self.kinematics.rod_displacement(self._q1) if x_drive is None else float(x_drive)
+        q1 = self.kinematics.q1_min if q1 is None else float(q1)
+        #: the integrator state: MCP angle, MCP rate, bristle displacement, relaxed indentation of the object
+        self._y = (q1, float(velocity), 0.0, float(relaxation))
+        self._x_drive = self.kinematics.rod_displacement(q1) if x_drive is None else float(x_drive)
         self._v_drive = 0.0
         self._slipping = False
-        self.state = self._output(self._x_drive, 0.0)
+        self.state = self._output()
         return self.state
 
     def set_object_position(
@@ -161,59 +153,71 @@ class FingerSide:
         self._obj_vel = (v[0], v[1], v[2])
 
     def set_object(self, obj: ObjectParams) -> None:
-        """Swap the grasped object (keeps the finger state; the bristle restarts)."""
+        """Swap the grasped object (keeps the finger state; the bristle restarts, the new object is rested)."""
         self._set_object(obj)
-        self._z = 0.0
+        q1, w, _, _ = self._y
+        self._y = (q1, w, 0.0, 0.0)
 
     @property
     def object_position(self) -> tuple[float, float, float]:
         return self._center
 
-    # --- dynamics -------------------------------------------------------------------------------
+    def retune(self, finger: FingerParams, obj: ObjectParams) -> None:
+        """Take new parameters between two steps, keeping the motion: MCP angle and rate, bristle, the object's
+        relaxed indentation, drive-rod end, slip flag, time, and the object's pose and motion while it is the same
+        object (a new one is placed where its parameters say, rested, as :meth:`set_object` does)."""
+        same_object = obj == self.obj
+        motion = (self.time, self._y, self._x_drive, self._v_drive, self._slipping)
+        pose = (self._center, self._obj_vel)
+        FingerSide.__init__(self, finger, obj)
+        self.time, self._y, self._x_drive, self._v_drive, self._slipping = motion
+        if same_object:
+            self._center, self._obj_vel = pose
+        else:
+            q1, w, _, _ = self._y
+            self._y = (q1, w, 0.0, 0.0)
+        self.state = self._output()
 
-    def _rhs(
-        self, tau: float, q1: float, w: float, z: float, x0: float, vd: float
-    ) -> tuple[float, float, float, float, float]:
-        """(dq1, dw, dz, normal force, rod force) at local time ``tau`` in the macro step."""
-        return self._kernel.rhs(tau, q1, w, z, x0, vd, self._center, self._obj_vel)
+    # --- dynamics -------------------------------------------------------------------------------
 
     def advance(self, dt: float, x_drive: float, v_drive: float = 0.0) -> FingerState:
         """Integrate exactly ``dt`` [s] with the drive-rod motor end at ``x_drive + v_drive * t`` [m, m/s]."""
         if not dt > 0.0:
             raise ValueError(f"dt = {dt} s: must be positive")
         n_sub = max(1, math.ceil(dt / self.finger.substep - 1e-9))
-        q1, w, z, slipping = self._kernel.integrate(
-            n_sub, dt / n_sub, self._q1, self._w, self._z, self._slipping, x_drive, v_drive, self._center, self._obj_vel
+        self._y, self._slipping = self._kernel.integrate(
+            n_sub, dt / n_sub, self._y, self._slipping, x_drive, v_drive, self._center, self._obj_vel
         )
         cx, cy, cz = self._center
         ox, oy, oz = self._obj_vel
         self._center = (cx + ox * dt, cy + oy * dt, cz + oz * dt)
-        self._q1, self._w, self._z = q1, w, z
-        self._slipping = slipping
         self._x_drive = x_drive + v_drive * dt
         self._v_drive = v_drive
         self.time += dt
-        self.state = self._output(self._x_drive, v_drive)
+        self.state = self._output()
         return self.state
 
     # --- outputs --------------------------------------------------------------------------------
 
-    def _output(self, x_drive: float, v_drive: float) -> FingerState:
-        q1, w, z = self._q1, self._w, self._z
-        _, wd, _, fn, rod = self._rhs(0.0, q1, w, z, x_drive, v_drive)
+    def _evaluate(self) -> Evaluation:
+        """The kernel's right-hand side and contact terms at the present state."""
+        return self._kernel.evaluate(0.0, *self._y, self._x_drive, self._v_drive, self._center, self._obj_vel)
+
+    def _output(self) -> FingerState:
+        q1, w, _, relaxed = self._y
+        _, wd, _, _, fn, ft, rod, depth, nx, ny, nz, tx, ty = self._evaluate()
         at_stop = (q1 <= self._q1_min and wd < 0.0) or (q1 >= self._q1_max and wd > 0.0)
         if at_stop:
             wd = 0.0
-        f = self.finger
-        dq = q1 - self._q10
-        c = f.coupling_ratios
-        q = [q0 + ci * dq for q0, ci in zip(f.initial_angles, c, strict=True)]
-        qd = [ci * w for ci in c]
-        tip, pad_force, normal, ft_mag = self._contact_forces(q1, w, z, fn)
-        efforts = self._joint_efforts(q, qd, wd, tip, pad_force, at_stop)
+        pose = self.kinematics.pose(q1)
+        q, jac = pose[0], pose[1]
+        qd = [j * w for j in jac]
+        tip = (pose[6].real, pose[6].imag, 0.0)
+        pad_force = (fn * nx + ft * tx, fn * ny + ft * ty, fn * nz)
+        efforts = self._joint_efforts(pose, w, wd, pad_force, at_stop)
         return FingerState(
             time=self.time,
-            joint_names=tuple(f.joint_names),
+            joint_names=tuple(self.finger.joint_names),
             positions=tuple(q),
             velocities=tuple(qd),
             efforts=tuple(efforts),
@@ -221,250 +225,221 @@ class FingerSide:
             motor_load_torque=-rod * self._torque_per_force,
             contact_force=(-pad_force[0], -pad_force[1], -pad_force[2]),
             normal_force=fn,
-            tangential_force=ft_mag,
+            tangential_force=abs(ft),
             slipping=self._slipping and fn > 0.0,
-            in_contact=fn > 0.0 or self._depth(tip) > 0.0,
+            in_contact=fn > 0.0 or depth > self.obj.relaxation_fraction * relaxed,
             fingertip_position=tip,
-            contact_normal=normal,
+            contact_normal=(nx, ny, nz),
+            object_relaxation=relaxed,
         )
-
-    def _depth(self, tip: tuple[float, float, float]) -> float:
-        cx, cy, cz = self._center
-        dz = 0.0 if self._cylinder else tip[2] - cz
-        return self._reach - math.sqrt((tip[0] - cx) ** 2 + (tip[1] - cy) ** 2 + dz * dz)
-
-    def _contact_forces(
-        self, q1: float, w: float, z: float, fn: float
-    ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float], float]:
-        """Tip position, force on the pad, contact normal and friction magnitude at the current state."""
-        px, py, jx, jy = self._tip_and_rate(q1)
-        tip = (px, py, 0.0)
-        cx, cy, cz = self._center
-        dx, dy = tip[0] - cx, tip[1] - cy
-        dz = 0.0 if self._cylinder else -cz
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if dist < 1e-12:
-            return tip, (0.0, 0.0, 0.0), (0.0, -1.0, 0.0), 0.0
-        nx, ny, nz = dx / dist, dy / dist, dz / dist
-        if fn <= 0.0:
-            return tip, (0.0, 0.0, 0.0), (nx, ny, nz), 0.0
-        ox, oy, _ = self._obj_vel
-        th = math.hypot(nx, ny)
-        tx, ty = -ny / th, nx / th
-        vt = tx * (jx * w - ox) + ty * (jy * w - oy)
-        limit = self._mu * fn
-        ft = min(max(-(self._k_t * z + self._c_t * vt), -limit), limit)
-        return tip, (fn * nx + ft * tx, fn * ny + ft * ty, fn * nz), (nx, ny, nz), abs(ft)
-
-    def _tip_and_rate(self, q1: float) -> tuple[float, float, float, float]:
-        """Fingertip (x, y) and d(x, y)/dq1 in plain floats."""
-        dq = q1 - self._q10
-        px = py = jx = jy = 0.0
-        for length, phi0, rate in self._tip_terms:
-            ca, sa = math.cos(phi0 + rate * dq), math.sin(phi0 + rate * dq)
-            px += length * ca
-            py += length * sa
-            jx -= length * rate * sa
-            jy += length * rate * ca
-        return px, py, jx, jy
 
     def _joint_efforts(
         self,
-        q: list[float],
-        qd: list[float],
+        pose: Pose,
+        w: float,
         wd: float,
-        tip: tuple[float, float, float],
         pad_force: tuple[float, float, float],
         at_stop: bool,
     ) -> list[float]:
-        """Rod torques per joint: planar Newton-Euler balance of each outboard sub-chain (see FingerState)."""
+        """Rod torques per joint: planar Newton-Euler balance of each outboard sub-chain (see FingerState).
+
+        Joint accelerations ``qdd = J qdd1 + dJ/dq1 qd1^2``; springs and friction per joint from phalanx.py.
+        """
         f = self.finger
+        q, jac, _, links_dir, omega, omega_rate, tip = pose[:7]
         links = self.reduced.links
-        n = self._n
         gx, gy = float(f.gravity[0]), float(f.gravity[1])
-        phi = 0.0
-        omega = 0.0
-        alpha = 0.0
         jx = jy = 0.0  # joint position
         ax = ay = 0.0  # joint acceleration
         joints = []
         coms = []
-        for i in range(n):
+        for i, link in enumerate(links):
             joints.append((jx, jy))
-            phi += q[i]
-            omega += qd[i]
-            alpha += f.coupling_ratios[i] * wd
-            cp, sp = math.cos(phi), math.sin(phi)
-            r = links[i].com
+            om = omega[i] * w  # link angular velocity
+            alpha = omega[i] * wd + omega_rate[i] * w * w
+            cp, sp = links_dir[i].real, links_dir[i].imag
+            r = link.com
             cx, cy = jx + r * cp, jy + r * sp
-            acx = ax - alpha * r * sp - omega * omega * r * cp
-            acy = ay + alpha * r * cp - omega * omega * r * sp
-            m = links[i].mass
-            coms.append((cx, cy, m * (acx - gx), m * (acy - gy), links[i].izz * alpha))
-            length = links[i].length
-            ax += -alpha * length * sp - omega * omega * length * cp
-            ay += alpha * length * cp - omega * omega * length * sp
+            acx = ax - alpha * r * sp - om * om * r * cp
+            acy = ay + alpha * r * cp - om * om * r * sp
+            m = link.mass
+            coms.append((cx, cy, m * (acx - gx), m * (acy - gy), link.izz * alpha))
+            length = link.length
+            ax += -alpha * length * sp - om * om * length * cp
+            ay += alpha * length * cp - om * om * length * sp
             jx += length * cp
             jy += length * sp
+        passive = (return_spring_torque(f, q) + joint_friction_torque(f, [j * w for j in jac])).tolist()
         efforts = []
-        for i in range(n):
-            px, py = joints[i]
-            inertial = 0.0
-            for k in range(i, n):
-                cx, cy, fx, fy, nz = coms[k]
-                inertial += (cx - px) * fy - (cy - py) * fx + nz
-            contact = (tip[0] - px) * pad_force[1] - (tip[1] - py) * pad_force[0]
-            spring = -(f.return_spring_stiffness[i] * (q[i] - f.initial_angles[i]) + f.return_spring_preload[i])
-            friction = -(f.joint_damping[i] * qd[i] + f.joint_friction[i] * math.tanh(qd[i] / self._v_fric))
-            efforts.append(inertial - contact - spring - friction)
+        for i, (px, py) in enumerate(joints):
+            inertial = sum((cx - px) * fy - (cy - py) * fx + nz for cx, cy, fx, fy, nz in coms[i:])
+            contact = (tip.real - px) * pad_force[1] - (tip.imag - py) * pad_force[0]
+            efforts.append(inertial - contact - passive[i])
         if at_stop:
             # the stop on the proximal phalanx carries whatever the rod does not
-            rod_q1 = self.state_rod_torque(q[0])
-            efforts[0] -= sum(ci * e for ci, e in zip(f.coupling_ratios, efforts, strict=True)) - rod_q1
+            rod_q1 = self._evaluate()[6] * pose[9]
+            efforts[0] -= sum(j * e for j, e in zip(jac, efforts, strict=True)) - rod_q1
         return efforts
-
-    def state_rod_torque(self, q1: float) -> float:
-        """Drive-rod torque on q1 at the current rod stretch [N*m]."""
-        s = self._rc * (self._cos_q10 - math.cos(q1))
-        rod = self._k_rod * (self._x_drive - s) + self._c_rod * (self._v_drive - self._rc * math.sin(q1) * self._w)
-        return rod * self._rc * math.sin(q1)
 
     def energy(self) -> float:
         """Kinetic + return-spring + rod + contact/bristle elastic + gravity potential energy [J]."""
-        q1, w = self._q1, self._w
-        dq = q1 - self._q10
-        kinetic = 0.5 * self.reduced.mass(q1) * w * w
-        spring = 0.5 * self._k_spring * dq * dq + self._preload * dq
-        stretch = self._x_drive - self._rc * (self._cos_q10 - math.cos(q1))
-        rod = 0.5 * self._k_rod * stretch * stretch
-        px, py, _, _ = self._tip_and_rate(q1)
-        depth = self._depth((px, py, 0.0))
-        contact = hunt_crossley_potential(self._k_c, self._n_c, depth) + 0.5 * self._k_t * self._z**2
-        return kinetic + spring + rod + contact + self.reduced.gravity_potential(q1)
+        q1, w, z, relaxed = self._y
+        pose = self.kinematics.pose(q1)
+        q, links_dir, travel = pose[0], pose[3], pose[8]
+        red = self.reduced
+        kinetic = 0.5 * pose[10] * w * w
+        f = self.finger
+        spring = sum(0.5 * k * (qk - q0) ** 2 + pre * (qk - q0) for qk, q0, k, pre in zip(
+            q, f.initial_angles, f.return_spring_stiffness, f.return_spring_preload, strict=True))
+        stretch = self._x_drive - travel
+        rod = 0.5 * f.rod_stiffness * stretch * stretch
+        depth = self._evaluate()[7]
+        obj = self.obj
+        contact = contact_potential(obj.contact_stiffness, obj.contact_exponent, obj.relaxation_fraction, depth,
+                                    relaxed) + 0.5 * obj.tangential_stiffness * z * z
+        return kinetic + spring + rod + contact + red.gravity_potential(links_dir)
+
+
+#: MCP-angle spacing [rad] of the kernel's table of the pose; its cubic-spline error is ~1e-13 relative (tested)
+TABLE_STEP = 2.0e-3
+#: the table's columns (functions of q1 only): drive-rod travel and lever, M_red and dM_red/dq1, return-spring
+#: torque on q1, viscous friction coefficient sum b_i J_i^2, fingertip x, y and d/dq1, gravity on q1, J_1..J_3
+TABLE_COLUMNS = 14
+MAX_COUPLED = 3
+
+
+def pose_table(finger: FingerParams, kinematics: FingerKinematics, reduced: ReducedFinger
+               ) -> tuple[int, list[tuple[float, ...]]]:
+    """The q1-only part of the equation of motion, from :meth:`FingerKinematics.pose` (the closed form), as a
+    C2 cubic spline over the MCP range (plus :data:`RANGE_MARGIN`), one tuple of polynomial coefficients per cell.
+
+    Returns ``(rest cell, rows)``: the grid is ``q1_0 + TABLE_STEP * (k - rest cell)``, so the rest pose is a node
+    and the finger at rest sees the closed form exactly; each row holds ``c0..c3`` (ascending powers of
+    ``q1 - cell start``) of each of the :data:`TABLE_COLUMNS` columns in turn."""
+    q10 = kinematics.q1_min
+    rest_cell = math.ceil(RANGE_MARGIN / TABLE_STEP)
+    cells = rest_cell + math.ceil((kinematics.q1_max + RANGE_MARGIN - q10) / TABLE_STEP)
+    grid = q10 + TABLE_STEP * (np.arange(cells + 1) - rest_cell)
+    damping = np.asarray(finger.joint_damping)
+    values = np.zeros((grid.size, TABLE_COLUMNS))
+    for i, q1 in enumerate(grid):
+        q, jac, _, links, omega, _, tip, tip_rate, travel, lever, mass, dmass = kinematics.pose(float(q1))
+        jc = np.asarray(jac)
+        spring = float(jc @ return_spring_torque(finger, q))
+        gravity = reduced.gravity_force(links, omega) if reduced.has_gravity else 0.0
+        coupled = [*jac[1:], *[0.0] * (MAX_COUPLED + 1 - len(jac))]
+        values[i] = (travel, lever, mass, dmass, spring, float(damping @ jc**2), tip.real, tip.imag,
+                     tip_rate.real, tip_rate.imag, gravity, *coupled)
+    coefficients = CubicSpline(grid, values, axis=0).c  # (power 3..0, cell, column)
+    rows = [tuple(coefficients[::-1, i, :].T.ravel().tolist()) for i in range(cells)]
+    return rest_cell, rows
 
 
 class _Kernel:
-    """The hot path: RK4 sub-steps on (q1, qd1, bristle) in plain floats, constants bound as locals."""
+    """The hot path: RK4 sub-steps on (q1, qd1, bristle, relaxed indentation) in plain floats.
 
-    def __init__(self, side: FingerSide) -> None:
-        tip_terms = side._tip_terms
-        pairs = side._pairs
-        mass_a = side._mass_a
-        q10 = side._q10
-        cos_q10 = side._cos_q10
-        rc = side._rc
-        k_rod = side._k_rod
-        c_rod = side._c_rod
-        k_spring = side._k_spring
-        preload = side._preload
-        damp = side._damp
-        coulomb_terms = side._coulomb_terms
-        reduced = side.reduced
-        has_gravity = reduced.has_gravity
-        reach = side._reach
-        cylinder = side._cylinder
-        k_c, n_c, d_c = side._k_c, side._n_c, side._d_c
-        mu, k_t, c_t = side._mu, side._k_t, side._c_t
-        q_min, q_max = side._q1_min, side._q1_max
-        cos, sin, sqrt, tanh = math.cos, math.sin, math.sqrt, math.tanh
-        n = len(tip_terms)
-        cosines = [0.0] * n
-        sines = [0.0] * n
-        linear_contact = n_c == 1.0
+    The q1-only terms come from :func:`pose_table` (the closed-form pose, tabulated), the contact from the
+    contact laws of contact.py.
+    """
 
-        def rhs(
+    def __init__(self, finger: FingerParams, obj: ObjectParams, kinematics: FingerKinematics,
+                 table: tuple[int, list[tuple[float, ...]]]) -> None:
+        rest_cell, rows = table
+        q10 = kinematics.q1_min
+        inv_step = 1.0 / TABLE_STEP
+        last = len(rows) - 1
+        k_rod, c_rod = finger.rod_stiffness, finger.rod_damping
+        v_fric = finger.friction_velocity
+        mu0, mu1, mu2, mu3 = (*finger.joint_friction, 0.0, 0.0, 0.0)[:MAX_COUPLED + 1]
+        reach = obj.radius + finger.pad_radius
+        cylinder = obj.shape == "cylinder"
+        k_c, n_c, d_c = obj.contact_stiffness, obj.contact_exponent, obj.contact_damping
+        g_relax, tau_relax = obj.relaxation_fraction, obj.relaxation_time
+        mu, k_t, c_t = obj.friction_coefficient, obj.tangential_stiffness, obj.tangential_damping
+        q_min, q_max = kinematics.q1_min, kinematics.q1_max
+        sqrt, tanh = math.sqrt, math.tanh
+
+        def evaluate(
             tau: float,
             q1: float,
             w: float,
             z: float,
+            relaxed: float,
             x0: float,
             vd: float,
             center: tuple[float, float, float],
             ovel: tuple[float, float, float],
-        ) -> tuple[float, float, float, float, float]:
-            dq = q1 - q10
-            px = py = jx = jy = 0.0
-            for i, (length, phi0, rate) in enumerate(tip_terms):
-                ang = phi0 + rate * dq
-                ca = cos(ang)
-                sa = sin(ang)
-                cosines[i] = ca
-                sines[i] = sa
-                px += length * ca
-                py += length * sa
-                jx -= length * rate * sa
-                jy += length * rate * ca
-            mass = mass_a
-            dmass = 0.0
-            for a, b, coeff, coeff_sigma in pairs:
-                ca, sa, cb, sb = cosines[a], sines[a], cosines[b], sines[b]
-                mass += coeff * (cb * ca + sb * sa)
-                dmass -= coeff_sigma * (sb * ca - cb * sa)
-            lever = rc * sines[0]
-            rod = k_rod * (x0 + vd * tau - rc * (cos_q10 - cosines[0])) + c_rod * (vd - lever * w)
-            force = rod * lever - k_spring * dq - preload - damp * w
-            for reduced_mu, rate_over_v in coulomb_terms:
-                force -= reduced_mu * tanh(rate_over_v * w)
-            if has_gravity:
-                force += reduced.gravity_force(q1)
+        ) -> Evaluation:
+            d = q1 - q10
+            i = int(d * inv_step + rest_cell)
+            i = 0 if i < 0 else (last if i > last else i)
+            t = d - (i - rest_cell) * TABLE_STEP
+            (s0, s1, s2, s3, l0, l1, l2, l3, m0, m1, m2, m3, dm0, dm1, dm2, dm3, p0, p1, p2, p3, b0, b1, b2, b3,
+             x0_, x1_, x2_, x3_, y0, y1, y2, y3, jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3, g0, g1, g2, g3,
+             a0, a1, a2, a3, e0, e1, e2, e3, f0, f1, f2, f3) = rows[i]
+            travel = s0 + t * (s1 + t * (s2 + t * s3))
+            lever = l0 + t * (l1 + t * (l2 + t * l3))
+            mass = m0 + t * (m1 + t * (m2 + t * m3))
+            dmass = dm0 + t * (dm1 + t * (dm2 + t * dm3))
+            rod = k_rod * (x0 + vd * tau - travel) + c_rod * (vd - lever * w)
+            force = (rod * lever + p0 + t * (p1 + t * (p2 + t * p3)) - (b0 + t * (b1 + t * (b2 + t * b3))) * w
+                     + g0 + t * (g1 + t * (g2 + t * g3)))
+            if mu0:
+                force -= mu0 * tanh(w / v_fric)
+            if mu1:
+                jac = a0 + t * (a1 + t * (a2 + t * a3))
+                force -= jac * mu1 * tanh(jac * w / v_fric)
+            if mu2:
+                jac = e0 + t * (e1 + t * (e2 + t * e3))
+                force -= jac * mu2 * tanh(jac * w / v_fric)
+            if mu3:
+                jac = f0 + t * (f1 + t * (f2 + t * f3))
+                force -= jac * mu3 * tanh(jac * w / v_fric)
             ox, oy, oz = ovel
-            dx = px - center[0] - ox * tau
-            dy = py - center[1] - oy * tau
-            if cylinder:
-                dist = sqrt(dx * dx + dy * dy)
-                dz = 0.0
-            else:
-                dz = -center[2] - oz * tau
-                dist = sqrt(dx * dx + dy * dy + dz * dz)
-            depth = reach - dist
-            fn = 0.0
-            zdot = 0.0
-            if depth > 0.0 and dist > 1e-12:
-                inv = 1.0 / dist
-                nx, ny, nz = dx * inv, dy * inv, dz * inv
-                vx = jx * w - ox
-                vy = jy * w - oy
-                rate_in = -(nx * vx + ny * vy - nz * oz)
-                elastic = k_c * depth if linear_contact else k_c * depth**n_c
-                fn = elastic * (1.0 + d_c * rate_in)
-                if fn < 0.0:
-                    fn = 0.0
-                th = sqrt(nx * nx + ny * ny)
-                tx, ty = -ny / th, nx / th
-                vt = tx * vx + ty * vy
-                limit = mu * fn
-                ft = -(k_t * z + c_t * vt)
-                if ft > limit:
-                    ft = limit
-                elif ft < -limit:
-                    ft = -limit
+            jx = jx0 + t * (jx1 + t * (jx2 + t * jx3))
+            jy = jy0 + t * (jy1 + t * (jy2 + t * jy3))
+            depth, nx, ny, nz = contact_normal(x0_ + t * (x1_ + t * (x2_ + t * x3_)) - center[0] - ox * tau,
+                                               y0 + t * (y1 + t * (y2 + t * y3)) - center[1] - oy * tau,
+                                               -center[2] - oz * tau, cylinder, reach)
+            vx = jx * w - ox  # pad velocity relative to the object
+            vy = jy * w - oy
+            th = sqrt(nx * nx + ny * ny)
+            tx, ty = (-ny / th, nx / th) if th > 0.0 else (1.0, 0.0)
+            fn = normal_force(k_c, n_c, d_c, g_relax, depth, -(nx * vx + ny * vy - nz * oz), relaxed)
+            ft = zdot = 0.0
+            if fn > 0.0:
+                zdot = tx * vx + ty * vy
+                ft = tangential_force(z, zdot, mu * fn, k_t, c_t)
                 force += (fn * nx + ft * tx) * jx + (fn * ny + ft * ty) * jy
-                zdot = vt
-            return w, (force - 0.5 * dmass * w * w) / mass, zdot, fn, rod
+            rdot = relaxation_rate(g_relax, tau_relax, depth, relaxed) if g_relax else 0.0
+            return w, (force - 0.5 * dmass * w * w) / mass, zdot, rdot, fn, ft, rod, depth, nx, ny, nz, tx, ty
 
         def integrate(
             n_sub: int,
             h: float,
-            q1: float,
-            w: float,
-            z: float,
+            y: tuple[float, float, float, float],
             slipping: bool,
             x0: float,
             vd: float,
             center: tuple[float, float, float],
             ovel: tuple[float, float, float],
-        ) -> tuple[float, float, float, bool]:
+        ) -> tuple[tuple[float, float, float, float], bool]:
+            q1, w, z, r = y
             half = 0.5 * h
             sixth = h / 6.0
             for k in range(n_sub):
                 t0 = k * h
-                a1, b1, c1, _, _ = rhs(t0, q1, w, z, x0, vd, center, ovel)
-                a2, b2, c2, _, _ = rhs(t0 + half, q1 + half * a1, w + half * b1, z + half * c1, x0, vd, center, ovel)
-                a3, b3, c3, _, _ = rhs(t0 + half, q1 + half * a2, w + half * b2, z + half * c2, x0, vd, center, ovel)
-                a4, b4, c4, fn, _ = rhs(t0 + h, q1 + h * a3, w + h * b3, z + h * c3, x0, vd, center, ovel)
+                a1, b1, c1, d1 = evaluate(t0, q1, w, z, r, x0, vd, center, ovel)[:4]
+                a2, b2, c2, d2 = evaluate(t0 + half, q1 + half * a1, w + half * b1, z + half * c1, r + half * d1,
+                                          x0, vd, center, ovel)[:4]
+                a3, b3, c3, d3 = evaluate(t0 + half, q1 + half * a2, w + half * b2, z + half * c2, r + half * d2,
+                                          x0, vd, center, ovel)[:4]
+                a4, b4, c4, d4, fn = evaluate(t0 + h, q1 + h * a3, w + h * b3, z + h * c3, r + h * d3,
+                                              x0, vd, center, ovel)[:5]
                 q1 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
                 w += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
                 z += sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+                r += sixth * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
                 if q1 < q_min:
                     q1 = q_min
                     if w < 0.0:
@@ -474,18 +449,11 @@ class _Kernel:
                     if w > 0.0:
                         w = 0.0
                 if fn > 0.0:
-                    # cut the stiction bristle back to the friction cone (contact.bristle_update)
-                    bound = mu * fn / k_t
-                    if z > bound:
-                        z, slipping = bound, True
-                    elif z < -bound:
-                        z, slipping = -bound, True
-                    else:
-                        slipping = False
+                    z, slipping = bristle_update(z, mu * fn, k_t)
                 else:
                     z = 0.0
                     slipping = False
-            return q1, w, z, slipping
+            return (q1, w, z, r), slipping
 
-        self.rhs = rhs
+        self.evaluate = evaluate
         self.integrate = integrate

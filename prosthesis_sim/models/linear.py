@@ -3,15 +3,19 @@
 About the holding point ``i_a = I, i_b = 0, theta = 0, omega = 0`` (any micro-step is the same by symmetry),
 eq. (1) to first order in ``d theta``, ``omega``, ``d i``:
 
-- torque ``dT = -Km I Nr d theta + Km d i_b``: the magnet acts as a spring of stiffness
-  ``K = Km I Nr`` (plus ``4 Nr T_d`` from the detent), so ``J s^2 + D s + K`` is the mechanical polynomial;
+- torque ``dT = -Km I Nr d theta + Km d i_b``: the magnet acts as a spring of stiffness ``K_m = Km I Nr``
+  (:func:`magnetic_stiffness`, "magnetic only"); at a full-step position the detent adds ``4 Nr T_d``
+  (:func:`holding_stiffness`, "magnetic + detent"), so ``J s^2 + D s + K`` is the mechanical polynomial;
 - back-EMF: only phase B sees it to first order, ``e_b = Km omega``.
 
 Variants, all as scipy.signal systems (values you can print, compare and plot):
 
-- current-driven (ideal current source): ``theta/theta_cmd = K/(J s^2 + D s + K)``,
+- current-driven (ideal current source): ``theta/theta_cmd = K_m/(J s^2 + D s + K)``,
   ``theta/tau_load = 1/(J s^2 + D s + K)``;
-- current loop (the averaged chopper of :mod:`driver`): the same with the loop lag ``1/(tau s + 1)`` on the current;
+- current loop (the averaged chopper of :mod:`driver`): ``L di_b/dt = G (i_ref - i_b) - (1 - c) Km omega`` with
+  ``G = R + L/tau`` and ``c`` the back-EMF compensation, so the current lags by ``tau' = L/G`` and the
+  uncompensated back-EMF adds electrical damping ``D_e = (1 - c) Km^2 / G`` (:func:`electrical_damping`):
+  denominator ``(J s^2 + D s + K)(tau' s + 1) + D_e s``;
 - voltage-driven (phase voltages held, back-EMF acting): states ``[d theta, omega, d i_a, d i_b]``,
   ``[[L, M], [M, L]] di/dt = dv - R di - [0, Km omega]``; the back-EMF current ``Km omega/(L s + R)`` adds
   electrical damping ``Km^2/R`` at low frequency.
@@ -22,7 +26,8 @@ The paper's (s - 1) factor. Eq. (4) writes the Laplace transform of the product 
 puts a pole at ``s = +1``, so the printed transfer function is unstable although the physics is not. Linearizing
 instead about the equilibrium, the product becomes ``I * d theta`` (constant current times a small angle): the
 current multiplies the angle as a spring constant, the pole pair sits at ``-D/(2J) +- j sqrt(K/J - (D/2J)^2)``,
-and the response is a stable, lightly damped ringing at ``sqrt(K/J)`` (306 Hz for a 17HS4401 at 1.5 A).
+and the response is a stable, lightly damped ringing at ``sqrt(K/J)`` (``prosthesis design tf`` prints the
+numbers of a preset, both stiffnesses labelled).
 """
 
 from __future__ import annotations
@@ -39,18 +44,37 @@ from prosthesis_sim.models.stepper import StepperDrive, StepperParams
 
 
 def magnetic_stiffness(motor: StepperParams, current: float) -> float:
-    """Holding stiffness ``K = Km I Nr + 4 Nr T_d`` [N*m/rad] about a full-step equilibrium."""
-    return motor.torque_constant * current * motor.rotor_teeth + 4.0 * motor.rotor_teeth * motor.detent_torque
+    """Magnetic holding stiffness ``K_m = Km I Nr`` [N*m/rad] (magnetic only, any micro-step)."""
+    return motor.torque_constant * current * motor.rotor_teeth
 
 
-def natural_frequency(motor: StepperParams, current: float) -> float:
-    """Undamped natural frequency ``sqrt(K/J)`` [rad/s]."""
-    return math.sqrt(magnetic_stiffness(motor, current) / motor.total_inertia)
+def detent_stiffness(motor: StepperParams) -> float:
+    """Detent stiffness ``4 Nr T_d`` [N*m/rad] at a full-step position (``-T_d sin(4 Nr theta)``)."""
+    return 4.0 * motor.rotor_teeth * motor.detent_torque
 
 
-def damping_ratio(motor: StepperParams, current: float) -> float:
-    """Damping ratio ``D / (2 sqrt(K J))`` of the current-driven model."""
-    return motor.viscous_friction / (2.0 * math.sqrt(magnetic_stiffness(motor, current) * motor.total_inertia))
+def holding_stiffness(motor: StepperParams, current: float) -> float:
+    """Holding stiffness at a full-step equilibrium, magnetic + detent: ``Km I Nr + 4 Nr T_d`` [N*m/rad]."""
+    return magnetic_stiffness(motor, current) + detent_stiffness(motor)
+
+
+def natural_frequency(motor: StepperParams, current: float, detent: bool = True) -> float:
+    """Undamped natural frequency ``sqrt(K/J)`` [rad/s], ``K`` magnetic + detent (or magnetic only)."""
+    k = holding_stiffness(motor, current) if detent else magnetic_stiffness(motor, current)
+    return math.sqrt(k / motor.total_inertia)
+
+
+def electrical_damping(motor: StepperParams, driver: DriverParams) -> float:
+    """Damping ``D_e = (1 - c) Km^2 / (R + L/tau)`` [N*m*s/rad] the current loop adds where it does not feed the
+    back-EMF forward (``c`` = ``back_emf_compensation``; low-frequency value)."""
+    gain = motor.phase_resistance + motor.phase_inductance / driver.current_loop_time_constant
+    return (1.0 - driver.back_emf_compensation) * motor.torque_constant ** 2 / gain
+
+
+def current_lag(motor: StepperParams, driver: DriverParams) -> float:
+    """Time constant ``tau' = L / (R + L/tau)`` [s] of the phase current behind its reference."""
+    ell = motor.phase_inductance
+    return ell / (motor.phase_resistance + ell / driver.current_loop_time_constant)
 
 
 def current_driven_tf(motor: StepperParams, current: float) -> signal.TransferFunction:
@@ -58,24 +82,34 @@ def current_driven_tf(motor: StepperParams, current: float) -> signal.TransferFu
 
     The DC gain is 1 without detent; the detent stiffness pulls toward the full-step positions.
     """
-    k = magnetic_stiffness(motor, current)
-    km_i_nr = motor.torque_constant * current * motor.rotor_teeth
-    return signal.TransferFunction([km_i_nr], [motor.total_inertia, motor.viscous_friction, k])
+    k = holding_stiffness(motor, current)
+    return signal.TransferFunction([magnetic_stiffness(motor, current)],
+                                   [motor.total_inertia, motor.viscous_friction, k])
 
 
 def load_tf(motor: StepperParams, current: float) -> signal.TransferFunction:
-    """``theta/tau_load = 1/(J s^2 + D s + K)`` [rad/(N*m)] (compliance seen by the rods)."""
-    k = magnetic_stiffness(motor, current)
+    """``theta/tau_load = 1/(J s^2 + D s + K)`` [rad/(N*m)] (compliance seen by the rods, ideal current source)."""
+    k = holding_stiffness(motor, current)
     return signal.TransferFunction([1.0], [motor.total_inertia, motor.viscous_friction, k])
 
 
+def _current_loop_den(motor: StepperParams, driver: DriverParams) -> np.ndarray:
+    mech = np.array([motor.total_inertia, motor.viscous_friction, holding_stiffness(motor, driver.current_limit)])
+    den = np.polymul([current_lag(motor, driver), 1.0], mech)
+    den[-2] += electrical_damping(motor, driver)
+    return den
+
+
 def current_loop_tf(motor: StepperParams, driver: DriverParams) -> signal.TransferFunction:
-    """``theta/theta_cmd`` with the averaged current loop's lag ``1/(tau s + 1)`` on the phase-B current."""
-    k = magnetic_stiffness(motor, driver.current_limit)
-    km_i_nr = motor.torque_constant * driver.current_limit * motor.rotor_teeth
-    tau = driver.current_loop_time_constant
-    mech = np.array([motor.total_inertia, motor.viscous_friction, k])
-    return signal.TransferFunction([km_i_nr], np.polymul([tau, 1.0], mech))
+    """``theta/theta_cmd`` through the averaged current loop: ``Km I Nr / ((J s^2 + D s + K)(tau' s + 1) + D_e s)``."""
+    return signal.TransferFunction([magnetic_stiffness(motor, driver.current_limit)],
+                                   _current_loop_den(motor, driver))
+
+
+def current_loop_load_tf(motor: StepperParams, driver: DriverParams) -> signal.TransferFunction:
+    """``theta/tau_load`` through the averaged current loop: ``(tau' s + 1) / ((J s^2 + D s + K)(tau' s + 1) +
+    D_e s)`` [rad/(N*m)]."""
+    return signal.TransferFunction([current_lag(motor, driver), 1.0], _current_loop_den(motor, driver))
 
 
 def voltage_driven_ss(motor: StepperParams, current: float) -> signal.StateSpace:
@@ -85,7 +119,7 @@ def voltage_driven_ss(motor: StepperParams, current: float) -> signal.StateSpace
     """
     J, D, km = motor.total_inertia, motor.viscous_friction, motor.torque_constant
     R, L, M = motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance
-    k = magnetic_stiffness(motor, current)
+    k = holding_stiffness(motor, current)
     inv = np.linalg.inv(np.array([[L, M], [M, L]]))
     # electrical: [L M; M L] di = dv - R di - [0, km*omega]
     e_state = np.array([[0.0, 0.0, -R, 0.0], [0.0, -km, 0.0, -R]])
@@ -143,8 +177,8 @@ def modal(system: signal.TransferFunction) -> Modal:
 
 # --------------------------------------------------------------------------------- nonlinear comparisons
 def linearizable(motor: StepperParams) -> StepperParams:
-    """The motor without Coulomb friction (a relay: it has no small-signal model)."""
-    return replace(motor, coulomb_friction=0.0)
+    """The motor without Coulomb friction and behind an ideal gear (relays: they have no small-signal model)."""
+    return replace(motor, coulomb_friction=0.0, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
 
 
 def _small_step_drive(motor: StepperParams, driver: DriverParams) -> tuple[StepperDrive, float]:

@@ -10,10 +10,10 @@ Three layers, each checked against the next in test/test_phalanx.py:
    matrix and bias terms follow from it column by column. This is the checked reference (slow, numpy).
 2. :func:`mass_matrix_planar`, :func:`bias_planar`: the planar Lagrangian multibody equations
    ``M(q) qdd + C(q, qd) + G(q) = tau`` written out independently in closed form.
-3. :class:`ReducedFinger`: rigid coupling rods leave one coordinate, q1 (MCP). With the constant coupling
-   Jacobian ``Jc`` the reduced mass is ``M_red = Jc^T M Jc = A + sum B_ab cos(phi_b - phi_a)`` and the
-   reduced bias ``Jc^T C = 0.5 dM_red/dq1 qd1^2``: a handful of cosines in plain floats, the integrator's hot
-   path.
+3. :class:`ReducedFinger`: the coupling rods leave one coordinate, q1 (MCP). With the coupling Jacobian
+   ``J = dq/dq1`` (angle-dependent for the four-bar rods) the reduced mass is ``M_red = J^T M J`` and the
+   reduced bias ``J^T (M dJ/dq1 qd1^2 + C) = 0.5 dM_red/dq1 qd1^2``, evaluated along the chain in plain floats
+   by :meth:`~prosthesis_sim.models.kinematics.FingerKinematics.pose`, the integrator's hot path.
 
 Link inertia: each phalanx is a uniform slender link, centre of mass at mid-length, ``I_zz = m L^2 / 12``
 (the 3-D tensor adds a small axial inertia of a 16 mm diameter rod, which a planar motion never excites).
@@ -26,41 +26,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from prosthesis_sim.models.kinematics import FingerParams, VectorLike
+from prosthesis_sim.models.kinematics import (
+    FingerKinematics,
+    LinkInertia,
+    VectorLike,
+    joint_friction_torque,
+    links_from_params,
+    return_spring_torque,
+)
+
+__all__ = ["LinkInertia", "ReducedFinger", "joint_friction_torque", "links_from_params", "return_spring_torque"]
 
 FloatArray = NDArray[np.float64]
-
-LINK_DIAMETER = 0.016  # [m] only for the (unexcited) axial inertia of the 3-D tensor
-
-
-@dataclass(frozen=True)
-class LinkInertia:
-    """Mass properties of one phalanx in its body frame (x along the link, z = joint axis)."""
-
-    length: float
-    mass: float
-    com: float  # centre of mass along body x [m]
-    inertia: tuple[float, float, float]  # principal moments about the centre of mass [kg*m^2]
-
-    @property
-    def izz(self) -> float:
-        return self.inertia[2]
-
-
-def links_from_params(params: FingerParams) -> list[LinkInertia]:
-    """Uniform slender phalanges from the finger parameters."""
-    out = []
-    for length, mass in zip(params.link_lengths, params.link_masses, strict=True):
-        r = LINK_DIAMETER / 2
-        transverse = mass * (3 * r * r + length * length) / 12.0
-        out.append(LinkInertia(length, mass, length / 2, (mass * r * r / 2, transverse, mass * length * length / 12)))
-    return out
-
 
 # --- eq. (8), (9) ---------------------------------------------------------------------------------
 
@@ -258,94 +239,39 @@ def bias_planar(
     return c
 
 
-# --- passive joint torques ------------------------------------------------------------------------
-
-
-def return_spring_torque(params: FingerParams, q: VectorLike) -> FloatArray:
-    """Torsion return springs: ``-(k (q - q0) + preload)`` per joint, opening the finger toward the rest pose."""
-    k = np.asarray(params.return_spring_stiffness)
-    q0 = np.asarray(params.initial_angles)
-    out: FloatArray = -(k * (np.asarray(q, dtype=float) - q0) + np.asarray(params.return_spring_preload))
-    return out
-
-
-def joint_friction_torque(params: FingerParams, qd: VectorLike) -> FloatArray:
-    """Viscous + regularised Coulomb friction ``-(b qd + mu tanh(qd / v))`` per joint (smooth: no chatter)."""
-    v = np.asarray(qd, dtype=float)
-    out: FloatArray = -(
-        np.asarray(params.joint_damping) * v
-        + np.asarray(params.joint_friction) * np.tanh(v / params.friction_velocity)
-    )
-    return out
-
-
 # --- the reduced 1-DOF finger ---------------------------------------------------------------------
 
 
 class ReducedFinger:
-    """Mass, bias and gravity of the rigidly coupled finger on q1, precomputed for plain-float evaluation.
+    """Mass, bias and gravity of the coupled finger on q1.
 
-    ``M_red(q1) = A + sum_{a<b} B_ab cos(alpha_ab + sigma_ab (q1 - q1_0))`` where ``phi_b - phi_a`` is affine in
-    q1 because the coupling is linear. Equal to ``Jc^T M Jc`` of either full model (tested).
+    The coupling rods leave one coordinate; with the link angles ``phi_a``, ``Omega_a = dphi_a/dq1`` (constant
+    for the linear law, angle-dependent for the four-bars) and the centre-of-mass velocities per unit MCP rate
+    ``dr_k/dq1``, the kinetic energy is ``T = 0.5 M_red(q1) qd1^2`` with
+
+        M_red = sum_k m_k |dr_k/dq1|^2 + I_k Omega_k^2 = J^T M(q) J,
+
+    and the reduced bias is ``0.5 dM_red/dq1 qd1^2``, which carries the rate of the Jacobian
+    (``J^T M (dJ/dq1) qd1^2``). :meth:`FingerKinematics.pose` evaluates both along the chain in plain floats (the
+    hot path); they equal ``J^T M J`` of the eq. (7)-(9) Newton-Euler model and of the planar Lagrangian (tested).
     """
 
-    def __init__(self, params: FingerParams) -> None:
-        links = links_from_params(params)
+    def __init__(self, kinematics: FingerKinematics) -> None:
+        params = kinematics.params
+        self.kinematics = kinematics
+        links = kinematics.links
         self.links = links
         n = len(links)
-        c = list(params.coupling_ratios)
-        self.q10 = params.initial_angles[0]
-        phi0 = np.cumsum(params.initial_angles)
-        self.phi0 = [float(x) for x in phi0]
-        self.rate = [float(sum(c[: a + 1])) for a in range(n)]  # dphi_a/dq1
-        om = self.rate
-        a_const = 0.0
-        for k in range(n):
-            a_const += links[k].izz * om[k] ** 2
-            for a in range(k + 1):
-                a_const += links[k].mass * (_lever(links, a, k) * om[a]) ** 2
-        self.a_const = a_const
-        pairs: list[tuple[float, float, float]] = []
-        for a in range(n):
-            for b in range(a + 1, n):
-                coeff = 2.0 * sum(links[k].mass * _lever(links, a, k) * _lever(links, b, k) for k in range(b, n))
-                pairs.append((coeff * om[a] * om[b], self.phi0[b] - self.phi0[a], om[b] - om[a]))
-        self.pairs = pairs
-        # gravity: Q_g = sum_a W_a om_a (-gx sin phi_a + gy cos phi_a)
-        self.gravity_weights = [
-            sum(links[k].mass * _lever(links, a, k) for k in range(a, n)) * om[a] for a in range(n)
-        ]
+        # gravity: V_g = -sum_a W_a (gx cos phi_a + gy sin phi_a)
+        self.gravity_weights = tuple(sum(links[k].mass * _lever(links, a, k) for k in range(a, n)) for a in range(n))
         self.gx, self.gy = float(params.gravity[0]), float(params.gravity[1])
         self.has_gravity = self.gx != 0.0 or self.gy != 0.0
 
-    def mass(self, q1: float) -> float:
-        """``M_red(q1)`` [kg*m^2]."""
-        dq = q1 - self.q10
-        return self.a_const + sum(b * math.cos(al + s * dq) for b, al, s in self.pairs)
+    def gravity_force(self, links: Sequence[complex], omega: Sequence[float]) -> float:
+        """Generalised gravity force on q1 [N*m], ``-dV_g/dq1``, from the pose's link directions and rates."""
+        return sum(w * om * (self.gy * z.real - self.gx * z.imag)
+                   for w, z, om in zip(self.gravity_weights, links, omega, strict=True))
 
-    def mass_derivative(self, q1: float) -> float:
-        """``dM_red/dq1`` [kg*m^2/rad]; the reduced bias is ``0.5 * dM_red/dq1 * qd1^2``."""
-        dq = q1 - self.q10
-        return -sum(b * s * math.sin(al + s * dq) for b, al, s in self.pairs)
-
-    def gravity_force(self, q1: float) -> float:
-        """Generalised gravity force on q1 [N*m]."""
-        if not self.has_gravity:
-            return 0.0
-        dq = q1 - self.q10
-        total = 0.0
-        for w, phi0, om in zip(self.gravity_weights, self.phi0, self.rate, strict=True):
-            ang = phi0 + om * dq
-            total += w * (-self.gx * math.sin(ang) + self.gy * math.cos(ang))
-        return total
-
-    def gravity_potential(self, q1: float) -> float:
+    def gravity_potential(self, links: Sequence[complex]) -> float:
         """``V_g = -sum m g . r_com`` [J] (zero without gravity)."""
-        if not self.has_gravity:
-            return 0.0
-        dq = q1 - self.q10
-        total = 0.0
-        for w, phi0, om in zip(self.gravity_weights, self.phi0, self.rate, strict=True):
-            ang = phi0 + om * dq
-            total -= w / om * (self.gx * math.cos(ang) + self.gy * math.sin(ang))
-        return total
+        return -sum(w * (self.gx * z.real + self.gy * z.imag) for w, z in zip(self.gravity_weights, links, strict=True))

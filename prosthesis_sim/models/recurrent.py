@@ -33,11 +33,6 @@ def linearized_sin(x: float, x_n: float) -> float:
     return math.sin(x_n) + math.cos(x_n) * (x - x_n)
 
 
-def linearized_cos(x: float, x_n: float) -> float:
-    """Eq. (2) applied to the cosine: ``cos(x_n) - sin(x_n) (x - x_n)``."""
-    return math.cos(x_n) - math.sin(x_n) * (x - x_n)
-
-
 def step_error_bound(dx: float) -> float:
     """A-priori bound ``(p dtheta)^2 / 2`` of one eq. (2) step of size ``dx = p dtheta``."""
     return 0.5 * dx * dx

@@ -114,6 +114,14 @@ class ForceSensor:
         self._next_index = 0
         self._held: SensorReading | None = None
 
+    def retune(self, params: ForceSensorParams) -> None:
+        """Take new parameters between two samples, keeping the element's filter state, the held reading and the
+        noise generator's stream (a new ``seed`` does not restart it: the seed names the stream a run starts
+        with). The next sample instant follows the new ``rate`` from the held sample's time."""
+        self.params = params
+        if self._held is not None:
+            self._next_index = math.floor(self._held.stamp * params.rate + _INSTANT_TOLERANCE) + 1
+
     @property
     def element_force(self) -> float:
         """Force the sensing element feels after the lag [N] (before noise, range and quantization)."""

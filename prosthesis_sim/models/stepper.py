@@ -7,31 +7,35 @@ Model (eq. 1 with the mechanical row's sign, Km = p n Phi_m, Nr = p):
 - electromagnetic torque ``T = Km (-i_a sin(Nr theta) + i_b cos(Nr theta))`` (``i_a = I`` holds ``theta = 0``,
   ``i_b = I`` holds ``theta = pi/(2 Nr)``, one full step forward), optional detent ``-T_d sin(4 Nr theta)``;
 - ``(J_rotor + J_load) dw/dt = T + T_detent + tau_load - D w - T_friction``, where ``tau_load`` is the external load
-  torque (``motor/load``), optionally with a held-load stiffness ``-k (theta - theta_step_start)``, and
-  ``T_friction`` is Coulomb friction plus the brake's holding capacity, applied as stick-slip friction.
+  torque (``motor/load``, as an ideal gear reflects it), optionally with a held-load stiffness ``-k (theta -
+  theta_step_start)``, and ``T_friction`` is Coulomb friction plus the brake's holding capacity plus the gear's mesh
+  friction (:mod:`transmission`: ``|tau_load| (1/eta - 1)`` against a motor driving the load, ``|tau_load| (1 -
+  eta_b)`` when the load drives), applied as stick-slip friction;
+- the driver's averaged current regulator feeds forward ``back_emf_compensation`` of the back-EMF
+  (:func:`regulator_voltages`, :mod:`driver`).
 
-Friction (Coulomb + brake) is Karnopp-style inside each sub-step: while ``|w|`` is inside a velocity band of one
-sub-step's friction impulse (``F h / J``) the friction cancels the rest of the shaft torque up to its capacity
-``F`` (stick: the rotor does not move, no creep), outside the band it is ``-F sign(w)``; at the end of a sub-step
-in which the speed crossed zero or ended inside the band while the capacity holds, ``w`` is set to exactly 0
-(impulse clamp) and the kinetic energy removed is booked as friction loss. No chatter: a stuck rotor stays
-bit-exactly still.
+Friction is Karnopp-style inside each sub-step: while ``|w|`` is inside a velocity band of one sub-step's friction
+impulse (``F h / J``) the friction cancels the rest of the shaft torque up to its capacity in the direction that
+torque pushes (stick: the rotor does not move, no creep), outside the band it slides at the capacity against the
+motion; at the end of a sub-step in which the speed crossed zero or ended inside the band while the capacity holds,
+``w`` is set to exactly 0 (impulse clamp) and the kinetic energy removed is booked as friction loss. No chatter: a
+stuck rotor stays bit-exactly still (and a de-energised one held at rest is not integrated at all).
 
 Numerics. The stiffest mode is the averaged current loop (time constant ``tau``, 100 us by default, see
 :mod:`driver`); the open-loop electrical ``L/R`` (ms) and the magnetic spring (about 300 Hz) are slower. Each macro
 step ``dt`` (1 ms) is split into ``n = ceil(dt/substep)`` equal sub-steps (``substep`` = 70 us by default, i.e.
 15 sub-steps of 66.7 us; required ``<= tau`` so ``h/tau <= 1``, inside RK4's stability interval of 2.78) and
 integrated with the classical fixed-step RK4 on hand-unrolled float math (plain floats and ``math``, no numpy, no
-containers built per sub-step other than the stage tuples). The step generator runs at the sub-step rate and the
-micro-step current references are held constant within each sub-step (above one micro-step per sub-step, for
-1/16 stepping of a 1.8 deg motor above about 30 rad/s, the references advance several micro-steps at once; the
-current loop's lag ``tau`` smooths that out), so the continuous ODE is piecewise smooth between sub-step boundaries;
-:func:`reference_trajectory` integrates exactly that ODE (:func:`rhs`) with ``solve_ivp(method="Radau",
-rtol=1e-10)`` segment by segment from a recorded run. Measured with the 17HS4401 preset at 60 rad/s under a
--0.05 N*m load (where the voltage clamp starts to act, the hardest case): the rotor angle stays within
-6.3e-5 rad (1/16 stepping) and 2.2e-5 rad (full steps) of the Radau reference over a 200-full-step move
-(``test_stepper_accuracy``); the error grows about as ``h^2`` (kinks of the clamp), 1.2e-4 rad at ``h = 100 us``.
-Cost: about 0.11-0.14 ms CPU per 1 ms macro step (CPython 3.11, busy 2-core machine).
+containers built per sub-step other than the stage tuples): one sub-step loop (``StepperDrive._integrate``), a
+per-mode sub-step integrator (averaged loop, PWM periods, freewheeling bridge) and module-level kernels sharing
+:func:`shaft_torque`, :func:`static_friction` and :func:`regulator_voltages`. The step generator runs at the
+sub-step rate and the micro-step current references are held constant within each sub-step (above one micro-step
+per sub-step, for 1/16 stepping of a 1.8 deg motor above about 30 rad/s, the references advance several micro-steps
+at once; the current loop's lag ``tau`` smooths that out), so the continuous ODE is piecewise smooth between
+sub-step boundaries; :func:`reference_trajectory` integrates exactly that ODE (:func:`rhs`) with
+``solve_ivp(method="Radau", rtol=1e-10)`` segment by segment from a recorded run: with the 17HS4401 preset at
+60 rad/s under a -0.05 N*m load the rotor angle stays within 1e-4 rad of it over a 200-full-step move
+(``test_stepper_accuracy``). Cost: about 80-90 us CPU per 1 ms macro step (``prosthesis bench``, docs/fidelity.md).
 ``chopper = "pwm"`` integrates each PWM period in up to three constant-voltage segments (RK4 steps of at most
 ``substep``).
 
@@ -42,15 +46,16 @@ it saves nothing (``math.sin`` costs about as much as the arithmetic that replac
 direct solution by a few 1e-5 rad; it is there to quantify the paper's method, not to speed things up.
 
 Energy ledger (:class:`EnergyLedger`): electrical energy in + load work = copper (+ freewheel diode) loss +
-viscous + Coulomb + brake friction loss + change of kinetic energy + change of magnetic energy
+viscous + Coulomb + brake + gear friction loss + change of kinetic energy + change of magnetic energy
 ``L(i_a^2 + i_b^2)/2 + M i_a i_b`` + change of detent potential; the power integrals use the RK4 stage weights.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time as _time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -64,27 +69,48 @@ from prosthesis_sim.models.driver import (
     current_references,
     microstep_angle,
 )
+from prosthesis_sim.models.recurrent import step_error_bound
+from prosthesis_sim.models.transmission import gear_friction
 
 TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
 class StepperParams:
-    """Motor constants of eq. (1) (ROS parameter names of the ``stepper_driver`` node)."""
+    """Motor constants of eq. (1) and the gear on its shaft (ROS parameter names of the ``stepper_driver`` node).
+
+    Torque constant convention: ``Km`` is the peak torque per ampere of the current vector, ``T = Km I sin(load
+    angle)`` with ``I`` the amplitude the micro-stepping table gives each phase (``i_a = I cos phi``, ``i_b = I sin
+    phi``). A datasheet's holding torque is measured with both phases at the rated current ``I_r`` (a current
+    vector of ``sqrt(2) I_r``), so ``Km = T_hold / (sqrt(2) I_r)``: 0.40 N*m at 1.7 A gives 0.166 N*m/A for the
+    17HS4401 (read as one phase on it would be 0.235). The same number is the back-EMF constant in V*s/rad.
+
+    ``gear_efficiency`` / ``gear_backdrive_efficiency`` are the gear's (:mod:`transmission`), applied on the motor
+    shaft as load-proportional stick-slip friction; they come from the params-file's ``/**`` section next to
+    ``gear_ratio``.
+    """
 
     rotor_inertia: float = positive(5.4e-6, "rotor moment of inertia J", "kg*m^2", 1.0)
     phase_resistance: float = positive(1.5, "phase winding resistance r", "ohm", 1e4)
     phase_inductance: float = positive(2.8e-3, "phase self-inductance L", "H", 10.0)
     mutual_inductance: float = param(0.0, "mutual inductance M between the phases", "H", -10.0, 10.0)
-    torque_constant: float = positive(0.267, "torque constant Km = p n Phi_m (also back-EMF constant)", "N*m/A", 100.0)
+    torque_constant: float = positive(
+        0.166, "torque constant Km = p n Phi_m, peak torque per A of the current vector (also back-EMF constant)",
+        "N*m/A", 100.0)
     rotor_teeth: int = param(50, "rotor teeth Nr (= pole pairs p); full step = (pi/2)/Nr", "", 1, 1000)
     viscous_friction: float = param(1e-3, "viscous friction coefficient D", "N*m*s/rad", 0.0, 100.0)
     coulomb_friction: float = param(0.0, "Coulomb (bearing) friction torque", "N*m", 0.0, 100.0)
     detent_torque: float = param(0.0, "detent torque amplitude T_d of -T_d sin(4 Nr theta)", "N*m", 0.0, 100.0)
     load_inertia: float = param(0.0, "load inertia reflected to the motor shaft", "kg*m^2", 0.0, 100.0)
+    gear_efficiency: float = param(0.729, "gear efficiency, motor driving the load", "", 0.0, 1.0, low_open=True)
+    gear_backdrive_efficiency: float = param(
+        0.702, "gear efficiency, load driving the motor (0 = self-locking)", "", 0.0, 1.0)
 
     def __post_init__(self) -> None:
         validate(self)
+        require(self.gear_backdrive_efficiency <= self.gear_efficiency, "gear_backdrive_efficiency",
+                self.gear_backdrive_efficiency, f"must not exceed gear_efficiency = {self.gear_efficiency:g} "
+                "(the same mesh friction costs more when the load drives)")
         require(isinstance(self.rotor_teeth, int), "rotor_teeth", self.rotor_teeth, "must be an integer")
         require(abs(self.mutual_inductance) < self.phase_inductance, "mutual_inductance", self.mutual_inductance,
                 f"|mutual_inductance| must be smaller than phase_inductance = {self.phase_inductance:g} H", "H")
@@ -120,8 +146,8 @@ class MotorState:
     load_angle: float  #: rotor minus command, electrical [rad], wrapped to [-pi, pi); negative = lagging
     lost_steps: int  #: full steps the rotor has slipped from the command (4 per electrical turn)
     enabled: bool  #: coils energised
-    stuck: bool  #: friction (Coulomb + brake) holds the rotor at rest
-    friction_torque: float  #: Coulomb + brake torque acting on the shaft at the end of the step [N*m]
+    stuck: bool  #: friction (Coulomb + brake + gear) holds the rotor at rest
+    friction_torque: float  #: Coulomb + brake + gear friction torque on the shaft at the end of the step [N*m]
 
 
 @dataclass(frozen=True)
@@ -133,6 +159,7 @@ class EnergyLedger:
     viscous: float
     coulomb: float
     brake: float
+    gear: float  #: gear mesh friction loss
     load_work: float
     kinetic: float
     magnetic: float
@@ -143,8 +170,15 @@ class EnergyLedger:
 
     @property
     def friction(self) -> float:
-        """Viscous + Coulomb + brake loss [J]."""
-        return self.viscous + self.coulomb + self.brake
+        """Viscous + Coulomb + brake + gear loss [J]."""
+        return self.viscous + self.coulomb + self.brake + self.gear
+
+    @property
+    def electromechanical_work(self) -> float:
+        """Work the magnet did on the rotor, ``int T_em omega dt`` [J], from the mechanical side of the balance:
+        kinetic and detent energy gained plus friction minus the load's work. The electrical side converts the
+        same energy, ``int (e_a i_a + e_b i_b) dt``, only with the back-EMF sign of :mod:`stepper`."""
+        return ((self.kinetic - self.kinetic0) + (self.detent - self.detent0) + self.friction - self.load_work)
 
     @property
     def residual(self) -> float:
@@ -160,7 +194,8 @@ def electromagnetic_torque(motor: StepperParams, i_a: float, i_b: float, theta: 
 
 
 def holding_torque(motor: StepperParams, current: float, load_angle: float) -> float:
-    """Restoring torque at electrical load angle ``load_angle`` [rad]: ``-Km I sin(load_angle)``."""
+    """Restoring torque at electrical load angle ``load_angle`` [rad]: ``-Km I sin(load_angle)`` (eq. 1 with the
+    current vector ``load_angle`` ahead of the rotor; the design studies' static torque)."""
     return -motor.torque_constant * current * math.sin(load_angle)
 
 
@@ -182,13 +217,49 @@ def voltage_limited_current(motor: StepperParams, driver: DriverParams, omega: f
     return min(i, driver.current_limit)
 
 
+def shaft_torque(km: float, td: float, i_a: float, i_b: float, s: float, c: float, load: float) -> float:
+    """Torque on the shaft before viscous and friction terms [N*m] (eq. 1, mechanical row, plus detent and load).
+
+    ``Km (i_b cos x - i_a sin x) - T_d sin(4 x) + load`` with ``s = sin x``, ``c = cos x``, ``x = Nr theta`` and
+    ``sin 4x = 4 s c (c^2 - s^2)``: :func:`electromagnetic_torque` plus the detent, from the sine and cosine the
+    integrator already has. The one copy every kernel uses.
+    """
+    return km * (i_b * c - i_a * s) - 4.0 * td * s * c * (c * c - s * s) + load
+
+
+def static_friction(torque: float, cap_up: float, cap_down: float) -> float:
+    """Friction torque [N*m] holding a shaft at rest: it cancels the rest of the shaft torque ``torque`` up to the
+    capacity ``cap_up`` against motion in ``+theta`` or ``cap_down`` in ``-theta`` (Karnopp's stick band; outside
+    the band the friction slides at ``-cap_up`` or ``+cap_down``)."""
+    if torque > cap_up:
+        return -cap_up
+    if torque < -cap_down:
+        return cap_down
+    return -torque
+
+
+def regulator_voltages(r: float, l_tau: float, m_tau: float, compensation: float, i_ref_a: float,
+                       i_ref_b: float, i_a: float, i_b: float, e_a: float, e_b: float) -> tuple[float, float]:
+    """The averaged current regulator's phase voltages before the supply clamp [V] (see :mod:`driver`).
+
+    ``v = R i_ref + (L/tau)(i_ref - i) + (M/tau)(i_ref' - i') + c e`` with ``c`` = ``back_emf_compensation``.
+    """
+    v_a = r * i_ref_a + l_tau * (i_ref_a - i_a) + m_tau * (i_ref_b - i_b) + compensation * e_a
+    v_b = r * i_ref_b + l_tau * (i_ref_b - i_b) + m_tau * (i_ref_a - i_a) + compensation * e_b
+    return v_a, v_b
+
+
+def _clamp(v: float, limit: float) -> float:
+    return limit if v > limit else (-limit if v < -limit else v)
+
+
 def _loop_voltages(motor: StepperParams, driver: DriverParams, i_ref_a: float, i_ref_b: float,
                    i_a: float, i_b: float, e_a: float, e_b: float) -> tuple[float, float]:
+    """:func:`regulator_voltages` clamped to the supply."""
     tau = driver.current_loop_time_constant
-    r, ell, m, vs = motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance, driver.supply_voltage
-    va = r * i_ref_a + (ell * (i_ref_a - i_a) + m * (i_ref_b - i_b)) / tau + e_a
-    vb = r * i_ref_b + (ell * (i_ref_b - i_b) + m * (i_ref_a - i_a)) / tau + e_b
-    return max(-vs, min(vs, va)), max(-vs, min(vs, vb))
+    va, vb = regulator_voltages(motor.phase_resistance, motor.phase_inductance / tau, motor.mutual_inductance / tau,
+                                driver.back_emf_compensation, i_ref_a, i_ref_b, i_a, i_b, e_a, e_b)
+    return _clamp(va, driver.supply_voltage), _clamp(vb, driver.supply_voltage)
 
 
 def rhs(t: float, y: Sequence[float], motor: StepperParams, driver: DriverParams, i_ref_a: float,
@@ -196,8 +267,9 @@ def rhs(t: float, y: Sequence[float], motor: StepperParams, driver: DriverParams
         ) -> list[float]:
     """Right-hand side of eq. (1) with the averaged current loop, for ``scipy.integrate.solve_ivp``.
 
-    ``y = [i_a, i_b, theta, omega]``; the current references are constant (one segment). Coulomb friction is
-    ``-coulomb_friction*sign(omega)`` (sliding only: use it for references without sticking); no brake.
+    ``y = [i_a, i_b, theta, omega]``; the current references are constant (one segment). Coulomb and gear friction
+    slide only (``-sign(omega)`` times their capacity, the gear's from ``load_torque``: use it for references without
+    sticking); no brake.
     """
     del t
     i_a, i_b, theta, omega = y[0], y[1], y[2], y[3]
@@ -208,11 +280,13 @@ def rhs(t: float, y: Sequence[float], motor: StepperParams, driver: DriverParams
     r, ell, m = motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance
     ua, ub = v_a - r * i_a - e_a, v_b - r * i_b - e_b
     det = ell * ell - m * m
-    sin4 = 4.0 * s * c * (c * c - s * s)
-    torque = (km * (-i_a * s + i_b * c) - motor.detent_torque * sin4 + load_torque
-              - load_stiffness * (theta - theta_start) - motor.viscous_friction * omega)
-    if omega != 0.0:
-        torque -= math.copysign(motor.coulomb_friction, omega)
+    load = load_torque - load_stiffness * (theta - theta_start)
+    torque = shaft_torque(km, motor.detent_torque, i_a, i_b, s, c, load) - motor.viscous_friction * omega
+    gear_up, gear_down = gear_friction(load_torque, motor.gear_efficiency, motor.gear_backdrive_efficiency)
+    if omega > 0.0:
+        torque -= motor.coulomb_friction + gear_up
+    elif omega < 0.0:
+        torque += motor.coulomb_friction + gear_down
     return [(ell * ua - m * ub) / det, (ell * ub - m * ua) / det, omega, torque / motor.total_inertia]
 
 
@@ -228,14 +302,14 @@ def jacobian(t: float, y: Sequence[float], motor: StepperParams, driver: DriverP
     e_a, e_b = -km * omega * s, km * omega * c
     de_a = (-km * omega * nr * c, -km * s)  # d e_a / d(theta, omega)
     de_b = (-km * omega * nr * s, km * c)
-    tau = driver.current_loop_time_constant
+    tau, comp = driver.current_loop_time_constant, driver.back_emf_compensation
     r, ell, m, vs = motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance, driver.supply_voltage
-    va = r * i_ref_a + (ell * (i_ref_a - i_a) + m * (i_ref_b - i_b)) / tau + e_a
-    vb = r * i_ref_b + (ell * (i_ref_b - i_b) + m * (i_ref_a - i_a)) / tau + e_b
+    va, vb = regulator_voltages(r, ell / tau, m / tau, comp, i_ref_a, i_ref_b, i_a, i_b, e_a, e_b)
     free_a, free_b = float(abs(va) < vs), float(abs(vb) < vs)
     # d u / d(i_a, i_b, theta, omega), u = v - R i - e
-    dua = [-free_a * ell / tau - r, -free_a * m / tau, (free_a - 1.0) * de_a[0], (free_a - 1.0) * de_a[1]]
-    dub = [-free_b * m / tau, -free_b * ell / tau - r, (free_b - 1.0) * de_b[0], (free_b - 1.0) * de_b[1]]
+    fa, fb = free_a * comp - 1.0, free_b * comp - 1.0
+    dua = [-free_a * ell / tau - r, -free_a * m / tau, fa * de_a[0], fa * de_a[1]]
+    dub = [-free_b * m / tau, -free_b * ell / tau - r, fb * de_b[0], fb * de_b[1]]
     det = ell * ell - m * m
     row_a = [(ell * a - m * b) / det for a, b in zip(dua, dub, strict=True)]
     row_b = [(ell * b - m * a) / det for a, b in zip(dua, dub, strict=True)]
@@ -265,21 +339,18 @@ class StepperDrive:
     The coils start energised with their currents settled at the references of the micro-step nearest to
     ``theta0`` (the rotor held where it is). ``record=True`` keeps the constant-input segments of every
     sub-step in ``segments`` for :func:`reference_trajectory` (averaged chopper, no brake, no Coulomb).
-    ``track_energy=False`` skips the energy ledger's power integrals in the averaged-chopper path (faster;
-    the friction clamp and diode terms are still booked, so :attr:`energy` is then incomplete).
     """
 
     def __init__(self, motor: StepperParams, driver: DriverParams, theta0: float = 0.0,
-                 record: bool = False, track_energy: bool = True) -> None:
+                 record: bool = False) -> None:
         self.motor = motor
         self.driver = driver
-        self._nr = motor.rotor_teeth
+        self._coef_of = (motor, driver)
+        self._coef = _Coefficients.of(motor, driver)
         self._theta_micro = microstep_angle(motor.rotor_teeth, driver.microsteps)
         self._gen = StepGenerator(driver.max_speed, driver.max_acceleration, theta0)
         self._k = round(theta0 / self._theta_micro)
-        # one electrical turn of the micro-step table (4*microsteps entries), looked up by k mod its length
-        self._table = [current_references(k, driver.microsteps, driver.current_limit)
-                       for k in range(4 * driver.microsteps)]
+        self._table = _reference_table(driver)
         self._ira, self._irb = self._table[self._k % len(self._table)]
         self._t = 0.0
         self._ia, self._ib = self._ira, self._irb
@@ -290,16 +361,38 @@ class StepperDrive:
         self._stuck = False
         self._friction = 0.0
         self._va = self._vb = 0.0
-        self._e_in = self._e_cu = self._e_visc = self._e_coul = self._e_brake = self._e_load = 0.0
+        self._e_in = self._e_cu = self._e_visc = self._e_coul = self._e_brake = self._e_gear = self._e_load = 0.0
         self._kin0 = 0.0
         self._mag0 = self._magnetic()
         self._det0 = self._detent_energy()
         self.record = record
-        #: integrate the energy ledger (about 15 % of the cost; without it :attr:`energy` stays incomplete)
-        self.track_energy = track_energy
         self.segments: list[Segment] = []
         #: largest a-priori error bound (Nr d theta)^2/2 of a recurrent sin/cos evaluation seen (solver=recurrent)
         self.recurrent_error_bound = 0.0
+        self.state = self._make_state()
+
+    def retune(self, motor: StepperParams, driver: DriverParams) -> None:
+        """Take new parameters between two steps, keeping the dynamic state: rotor angle and speed, phase
+        currents, step generator (position, speed, target), enable and bridge state, lost steps, energy ledger.
+
+        The micro-step index follows the step generator's position at the new resolution. A parameter that
+        changes the stored energy at fixed state (inductance, inertia, detent) moves the ledger's reference
+        values by the same amount: no power flowed, so the residual stays what it was.
+        """
+        stored_before = self.energy
+        self.motor, self.driver = motor, driver
+        self._coef_of, self._coef = (motor, driver), _Coefficients.of(motor, driver)
+        self._theta_micro = microstep_angle(motor.rotor_teeth, driver.microsteps)
+        gen = self._gen
+        gen.max_speed, gen.max_acceleration = driver.max_speed, driver.max_acceleration
+        gen.speed_limit = min(gen.speed_limit, driver.max_speed)
+        self._table = _reference_table(driver)
+        self._k = round(gen.position / self._theta_micro)
+        self._ira, self._irb = self._table[self._k % len(self._table)]
+        stored_after = self.energy
+        self._kin0 += stored_after.kinetic - stored_before.kinetic
+        self._mag0 += stored_after.magnetic - stored_before.magnetic
+        self._det0 += stored_after.detent - stored_before.detent
         self.state = self._make_state()
 
     # ----------------------------------------------------------------------------------------------- commands
@@ -326,19 +419,10 @@ class StepperDrive:
     def enabled(self) -> bool:
         return self._enabled
 
-    def rhs(self, t: float, y: Sequence[float], load_torque: float = 0.0, load_stiffness: float = 0.0,
-            theta_start: float = 0.0) -> list[float]:
-        """:func:`rhs` with this drive's parameters and present current references (for ``solve_ivp``)."""
-        return rhs(t, y, self.motor, self.driver, self._ira, self._irb, load_torque, load_stiffness, theta_start)
-
-    @property
-    def step_generator(self) -> StepGenerator:
-        return self._gen
-
     @property
     def energy(self) -> EnergyLedger:
-        return EnergyLedger(self._e_in, self._e_cu, self._e_visc, self._e_coul, self._e_brake, self._e_load,
-                            0.5 * self.motor.total_inertia * self._om * self._om, self._magnetic(),
+        return EnergyLedger(self._e_in, self._e_cu, self._e_visc, self._e_coul, self._e_brake, self._e_gear,
+                            self._e_load, 0.5 * self.motor.total_inertia * self._om * self._om, self._magnetic(),
                             self._detent_energy(), self._kin0, self._mag0, self._det0)
 
     def _magnetic(self) -> float:
@@ -354,9 +438,10 @@ class StepperDrive:
                 load_stiffness: float = 0.0) -> MotorState:
         """Integrate exactly ``dt`` [s] in equal sub-steps and return the new :class:`MotorState`.
 
-        ``load_torque`` [N*m] acts on the shaft in the sense of theta, ``brake_torque`` >= 0 [N*m] is the brake's
-        holding capacity (stick-slip friction), ``load_stiffness`` [N*m/rad] makes the load
-        ``load_torque - load_stiffness*(theta - theta_at_step_start)`` within the step.
+        ``load_torque`` [N*m] acts on the shaft in the sense of theta (as an ideal gear reflects it; the gear's
+        mesh friction is added here), ``brake_torque`` >= 0 [N*m] is the brake's holding capacity (stick-slip
+        friction), ``load_stiffness`` [N*m/rad] makes the load ``load_torque - load_stiffness*(theta -
+        theta_at_step_start)`` within the step.
         """
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt = {dt} s: must be a finite positive time step")
@@ -371,308 +456,416 @@ class StepperDrive:
         else:
             n = max(1, math.ceil(dt / drv.substep - 1e-9))
         h = dt / n
-        self._run(n, h, load_torque, brake_torque, load_stiffness)
+        if self._coef_of[0] is not self.motor or self._coef_of[1] is not drv:  # parameters replaced in place
+            self._coef_of, self._coef = (self.motor, drv), _Coefficients.of(self.motor, drv)
+        shaft = _Shaft(self.motor, h, load_torque, load_stiffness, self._th, brake_torque)
+        anchor = _Anchor() if drv.solver == "recurrent" else None
+        if not self._enabled:
+            self._integrate(n, h, shaft, anchor, *self._freewheel(shaft, anchor))
+            ea, eb = self._back_emf()
+            self._va = ea if self._open_a else -self._coef.vs * self._sign_a
+            self._vb = eb if self._open_b else -self._coef.vs * self._sign_b
+        elif drv.chopper == "pwm":
+            self._integrate(n, h, shaft, anchor, *self._pwm(shaft, anchor))
+        else:
+            self._integrate(n, h, shaft, anchor, *self._averaged(shaft, anchor))
+            self._va, self._vb = self._regulated_voltages(self._ira, self._irb, self._ia, self._ib, self._th, self._om)
         self.state = self._make_state()
         return self.state
 
-    def _run(self, n: int, h: float, tl0: float, brake: float, kload: float) -> None:
-        mot, drv = self.motor, self.driver
-        R = mot.phase_resistance
-        L = mot.phase_inductance
-        M = mot.mutual_inductance
-        km = mot.torque_constant
-        nr = float(mot.rotor_teeth)
-        D = mot.viscous_friction
-        td = mot.detent_torque
-        inv_j = 1.0 / mot.total_inertia
-        inv_det = 1.0 / (L * L - M * M)
-        vs = drv.supply_voltage
-        tau = drv.current_loop_time_constant
-        lt, mt = L / tau, M / tau
-        tc = mot.coulomb_friction
-        fcap = tc + brake
-        has_friction = fcap > 0.0
-        band = 0.5 * fcap * h * inv_j
-        recurrent = drv.solver == "recurrent"
-        th_s = self._th
-        gen = self._gen
-        micro = self._theta_micro
-        table = self._table
-        n_table = len(table)
-        enabled = self._enabled
-        pwm = drv.chopper == "pwm" and enabled
-        record = self.record
-        # mutable closure state
-        ira = self._ira
-        irb = self._irb
-        x0 = s0 = 0.0
-        c0 = 1.0
-        mode = 0  # 0 averaged loop, 1 fixed voltages, 2 disabled (freewheel decay)
-        vfa = vfb = 0.0
-        open_a, open_b = self._open_a, self._open_b
-        sign_a, sign_b = self._sign_a, self._sign_b
-        bound = self.recurrent_error_bound
-
-        def f(ia: float, ib: float, th: float, om: float) -> tuple[float, float, float, float, float, float]:
-            nonlocal bound
-            x = nr * th
-            if recurrent:
-                dx = x - x0
-                s = s0 + c0 * dx
-                c = c0 - s0 * dx
-                e2 = 0.5 * dx * dx
-                if e2 > bound:
-                    bound = e2
-            else:
-                s = math.sin(x)
-                c = math.cos(x)
-            ea = -km * om * s
-            eb = km * om * c
-            if mode == 0:
-                va = R * ira + lt * (ira - ia) + mt * (irb - ib) + ea
-                vb = R * irb + lt * (irb - ib) + mt * (ira - ia) + eb
-                if va > vs:
-                    va = vs
-                elif va < -vs:
-                    va = -vs
-                if vb > vs:
-                    vb = vs
-                elif vb < -vs:
-                    vb = -vs
-                ua = va - R * ia - ea
-                ub = vb - R * ib - eb
-                dia = (L * ua - M * ub) * inv_det
-                dib = (L * ub - M * ua) * inv_det
-            elif mode == 1:
-                va, vb = vfa, vfb
-                ua = va - R * ia - ea
-                ub = vb - R * ib - eb
-                dia = (L * ua - M * ub) * inv_det
-                dib = (L * ub - M * ua) * inv_det
-            else:
-                va = 0.0 if open_a else -vs * sign_a
-                vb = 0.0 if open_b else -vs * sign_b
-                ua = va - R * ia - ea
-                ub = vb - R * ib - eb
-                if open_a and open_b:
-                    dia = dib = 0.0
-                elif open_a:
-                    dia, dib = 0.0, ub / L
-                elif open_b:
-                    dia, dib = ua / L, 0.0
-                else:
-                    dia = (L * ua - M * ub) * inv_det
-                    dib = (L * ub - M * ua) * inv_det
-            tq = (km * (ib * c - ia * s) - td * 4.0 * s * c * (c * c - s * s)
-                  + tl0 - kload * (th - th_s) - D * om)
-            tf = 0.0
-            if has_friction:
-                if om > band:
-                    tf = -fcap
-                elif om < -band:
-                    tf = fcap
-                else:
-                    tf = -fcap if tq > fcap else (fcap if tq < -fcap else -tq)
-            # powers: in, friction loss (Coulomb+brake), load work; copper/viscous from the caller
-            return dia, dib, (tq + tf) * inv_j, va * ia + vb * ib, -tf * om, (tl0 - kload * (th - th_s)) * om
-
-        def f_avg(ia: float, ib: float, th: float, om: float) -> tuple[float, float, float, float, float, float]:
-            # hot path of f: averaged loop, direct sin/cos. Unclamped, v - R i - e = (R + L/tau)(i_ref - i) + ...
-            x = nr * th
-            s = sin(x)
-            c = cos(x)
-            kom = km * om
-            da = ira - ia
-            db = irb - ib
-            ua = g_self * da + mt * db
-            ub = g_self * db + mt * da
-            va = ua + R * ia - kom * s
-            vb = ub + R * ib + kom * c
-            if va > vs:
-                ua += vs - va
-                va = vs
-            elif va < -vs:
-                ua -= vs + va
-                va = -vs
-            if vb > vs:
-                ub += vs - vb
-                vb = vs
-            elif vb < -vs:
-                ub -= vs + vb
-                vb = -vs
-            tl = tl0 - kload * (th - th_s)
-            tq = km * (ib * c - ia * s) - td4 * s * c * (c * c - s * s) + tl - D * om
-            if has_friction:
-                if om > band:
-                    tf = -fcap
-                elif om < -band:
-                    tf = fcap
-                else:
-                    tf = -fcap if tq > fcap else (fcap if tq < -fcap else -tq)
-                return ((L * ua - M * ub) * inv_det, (L * ub - M * ua) * inv_det, (tq + tf) * inv_j,
-                        va * ia + vb * ib, -tf * om, tl * om)
-            if M == 0.0:
-                return ua * inv_l, ub * inv_l, tq * inv_j, va * ia + vb * ib, 0.0, tl * om
-            return ((L * ua - M * ub) * inv_det, (L * ub - M * ua) * inv_det, tq * inv_j,
-                    va * ia + vb * ib, 0.0, tl * om)
-
-        g_self = R + lt
-        inv_l = 1.0 / L
-        sin = math.sin
-        cos = math.cos
-        td4 = 4.0 * td
-        fun = f if recurrent else f_avg
-
+    def _integrate(self, n: int, h: float, shaft: _Shaft, anchor: _Anchor | None, rates: Rates,
+                   substep: Substep) -> None:
+        """``n`` sub-steps of ``h``: the step generator and micro-step table set the current references, ``substep``
+        integrates ``rates`` over the sub-step, then the friction clamp may stop the rotor exactly."""
+        coef = self._coef
         ia, ib, th, om = self._ia, self._ib, self._th, self._om
-        e_in = e_cu = e_visc = e_fr = e_load = 0.0
-        t = self._t
-        k_cur = self._k
-
-        def rk4(hh: float) -> None:
-            nonlocal ia, ib, th, om, e_in, e_cu, e_visc, e_fr, e_load, x0, s0, c0
-            if recurrent:
-                x0 = nr * th
-                s0 = math.sin(x0)
-                c0 = math.cos(x0)
-            g = fun if mode == 0 else f
-            a1, b1, w1, p1, q1, l1 = g(ia, ib, th, om)
-            hh2 = 0.5 * hh
-            ia2, ib2, th2, om2 = ia + hh2 * a1, ib + hh2 * b1, th + hh2 * om, om + hh2 * w1
-            a2, b2, w2, p2, q2, l2 = g(ia2, ib2, th2, om2)
-            ia3, ib3, th3, om3 = ia + hh2 * a2, ib + hh2 * b2, th + hh2 * om2, om + hh2 * w2
-            a3, b3, w3, p3, q3, l3 = g(ia3, ib3, th3, om3)
-            ia4, ib4, th4, om4 = ia + hh * a3, ib + hh * b3, th + hh * om3, om + hh * w3
-            a4, b4, w4, p4, q4, l4 = g(ia4, ib4, th4, om4)
-            h6 = hh / 6.0
-            e_in += h6 * (p1 + 2.0 * (p2 + p3) + p4)
-            e_fr += h6 * (q1 + 2.0 * (q2 + q3) + q4)
-            e_load += h6 * (l1 + 2.0 * (l2 + l3) + l4)
-            e_cu += h6 * R * (ia * ia + ib * ib + 2.0 * (ia2 * ia2 + ib2 * ib2 + ia3 * ia3 + ib3 * ib3)
-                              + ia4 * ia4 + ib4 * ib4)
-            e_visc += h6 * D * (om * om + 2.0 * (om2 * om2 + om3 * om3) + om4 * om4)
-            ia += h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            ib += h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            th += h6 * (om + 2.0 * (om2 + om3) + om4)
-            om += h6 * (w1 + 2.0 * (w2 + w3) + w4)
-
-        def rk4_lean(hh: float) -> None:
-            # rk4 without the energy quadrature (track_energy=False)
-            nonlocal ia, ib, th, om
-            a1, b1, w1, _, _, _ = fun(ia, ib, th, om)
-            hh2 = 0.5 * hh
-            om2 = om + hh2 * w1
-            a2, b2, w2, _, _, _ = fun(ia + hh2 * a1, ib + hh2 * b1, th + hh2 * om, om2)
-            om3 = om + hh2 * w2
-            a3, b3, w3, _, _, _ = fun(ia + hh2 * a2, ib + hh2 * b2, th + hh2 * om2, om3)
-            om4 = om + hh * w3
-            a4, b4, w4, _, _, _ = fun(ia + hh * a3, ib + hh * b3, th + hh * om3, om4)
-            h6 = hh / 6.0
-            ia += h6 * (a1 + 2.0 * (a2 + a3) + a4)
-            ib += h6 * (b1 + 2.0 * (b2 + b3) + b4)
-            th += h6 * (om + 2.0 * (om2 + om3) + om4)
-            om += h6 * (w1 + 2.0 * (w2 + w3) + w4)
-
-        step_avg = rk4 if (self.track_energy or recurrent) else rk4_lean
+        e_in = e_fr = e_load = e_cu = e_visc = 0.0
         stuck = self._stuck
+        t = self._t
+        band, has_friction, record = shaft.band, shaft.has_friction, self.record
+        gen, micro, table, n_table = self._gen, self._theta_micro, self._table, len(self._table)
+        k_cur, ira, irb = self._k, self._ira, self._irb
+        resistance, viscous, nr, inertia = coef.R, coef.D, coef.nr, coef.J
         for _ in range(n):
-            om_start = om
             if gen.velocity != 0.0 or gen.position != gen.target:
                 k = round(gen.update(h) / micro)
                 if k != k_cur:
                     k_cur = k
                     ira, irb = table[k % n_table]
             if record:
-                self.segments.append(Segment(t, t + h, ira, irb, tl0, kload, th_s))
-            if not enabled:
-                mode = 2
-                rk4(h)
-                # freewheel diodes block once a phase current reaches zero (residual booked as diode loss)
-                if not open_a and ia * sign_a <= 0.0:
-                    e_cu += 0.5 * L * ia * ia + M * ia * ib
-                    ia, open_a = 0.0, True
-                if not open_b and ib * sign_b <= 0.0:
-                    e_cu += 0.5 * L * ib * ib + M * ia * ib
-                    ib, open_b = 0.0, True
-            elif pwm:
-                x = nr * th
-                sx, cx = math.sin(x), math.cos(x)
-                va, vb = self._pwm_average(ira, irb, ia, ib, -km * om * sx, km * om * cx)
-                da, db = min(1.0, abs(va) / vs), min(1.0, abs(vb) / vs)
-                ona, onb = math.copysign(vs, va), math.copysign(vs, vb)
-                cuts = sorted({0.0, da * h, db * h, h})
-                mode = 1
-                for j in range(len(cuts) - 1):
-                    t_mid = 0.5 * (cuts[j] + cuts[j + 1])
-                    vfa = ona if t_mid < da * h else 0.0
-                    vfb = onb if t_mid < db * h else 0.0
-                    length = cuts[j + 1] - cuts[j]
-                    if length > 0.0:
-                        pieces = max(1, math.ceil(length / drv.substep - 1e-9))
-                        for _piece in range(pieces):
-                            rk4(length / pieces)
-                self._va, self._vb = va, vb
-            else:
-                mode = 0
-                step_avg(h)
-            if has_friction and (om == 0.0 or om * om_start < 0.0 or abs(om) <= band):
-                # impulse clamp: stop exactly if the capacity holds the rest of the shaft torque
-                x = nr * th
-                s, c = math.sin(x), math.cos(x)
-                tq = (km * (ib * c - ia * s) - td * 4.0 * s * c * (c * c - s * s)
-                      + tl0 - kload * (th - th_s))
-                if abs(tq) <= fcap:
-                    e_fr += 0.5 * mot.total_inertia * om * om
-                    om = 0.0
-                    stuck = True
-                else:
-                    stuck = False
-            else:
-                stuck = has_friction and om == 0.0
+                self.segments.append(Segment(t, t + h, ira, irb, shaft.load, shaft.stiffness, shaft.theta_start))
+            om_start = om
+            if anchor is not None:
+                anchor.at(nr * th)
+            ia, ib, th, om, p, q, w, c, v = substep(rates, ia, ib, th, om, ira, irb, h, resistance, viscous)
+            e_in, e_fr, e_load, e_cu, e_visc = e_in + p, e_fr + q, e_load + w, e_cu + c, e_visc + v
+            # impulse clamp: a rotor whose speed crossed zero or ended inside the Karnopp band stops exactly if
+            # friction holds it; the kinetic energy removed is friction loss
+            stuck = has_friction and (om == 0.0 or om * om_start < 0.0 or -band <= om <= band) and _holds(
+                coef, shaft, ia, ib, th)
+            if stuck:
+                e_fr += 0.5 * inertia * om * om
+                om = 0.0
             t += h
-        self._open_a, self._open_b = open_a, open_b
-        self._k = k_cur
-        self._ira, self._irb = ira, irb
-        self._ia, self._ib, self._th, self._om = ia, ib, th, om
         self._t = t
+        self._k, self._ira, self._irb = k_cur, ira, irb
+        self._ia, self._ib, self._th, self._om = ia, ib, th, om
         self._stuck = stuck
-        self.recurrent_error_bound = bound
-        if fcap > 0.0:
-            self._e_coul += e_fr * tc / fcap
-            self._e_brake += e_fr * brake / fcap
         self._e_in += e_in
         self._e_cu += e_cu
         self._e_visc += e_visc
         self._e_load += e_load
-        self._friction = fcap if stuck else (-math.copysign(fcap, om) if om != 0.0 else 0.0)
-        if not pwm:
-            x = nr * th
-            ea, eb = -km * om * math.sin(x), km * om * math.cos(x)
-            if enabled:
-                self._va, self._vb = self._pwm_average(ira, irb, ia, ib, ea, eb)
-            else:
-                self._va = ea if open_a else -vs * sign_a
-                self._vb = eb if open_b else -vs * sign_b
+        self._book_friction(shaft, e_fr)
+        if anchor is not None:
+            self.recurrent_error_bound = max(self.recurrent_error_bound, anchor.bound)
 
-    def _pwm_average(self, ira: float, irb: float, ia: float, ib: float, ea: float,
-                     eb: float) -> tuple[float, float]:
-        return _loop_voltages(self.motor, self.driver, ira, irb, ia, ib, ea, eb)
+    def _averaged(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Rates, Substep]:
+        """Averaged current loop: the hot path's rates (direct sin/cos) or the general ones (recurrent)."""
+        if anchor is not None:
+            return _general_rates(self._coef, shaft, anchor, "loop"), _rk4_energy
+        return _averaged_rates(self._coef, shaft), _rk4_energy
+
+    def _pwm(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Rates, Substep]:
+        """PWM-resolved chopper: each period in up to three pieces of constant bridge voltages (RK4 steps of at
+        most ``substep``), the duty cycles from the regulator's averaged voltages at the period's start."""
+        coef, drv = self._coef, self.driver
+
+        def period(rates: Rates, ia: float, ib: float, th: float, om: float, ira: float, irb: float, h: float,
+                   r: float, d: float) -> Increment:
+            va, vb = self._regulated_voltages(ira, irb, ia, ib, th, om)
+            self._va, self._vb = va, vb
+            e_in = e_fr = e_load = e_cu = e_visc = 0.0
+            for va_on, vb_on, length in _pwm_pieces(va, vb, coef.vs, h):
+                pieces = max(1, math.ceil(length / drv.substep - 1e-9))
+                for _piece in range(pieces):
+                    if anchor is not None:
+                        anchor.at(coef.nr * th)
+                    ia, ib, th, om, p, q, w, c, v = _rk4_energy(rates, ia, ib, th, om, va_on, vb_on,
+                                                                length / pieces, r, d)
+                    e_in, e_fr, e_load, e_cu, e_visc = e_in + p, e_fr + q, e_load + w, e_cu + c, e_visc + v
+            return ia, ib, th, om, e_in, e_fr, e_load, e_cu, e_visc
+
+        return _general_rates(coef, shaft, anchor, "fixed"), period
+
+    def _freewheel(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Rates, Substep]:
+        """Bridge open: currents freewheel through the diodes against the supply until they reach zero; a phase
+        that reached zero stays open (its residual magnetic energy is the diode's loss)."""
+        coef = self._coef
+        live = [self._freewheel_rates(shaft, anchor)]
+        sign_a, sign_b = self._sign_a, self._sign_b
+        watch = [not self._open_a, not self._open_b]  # phases still conducting
+
+        def substep(rates: Rates, ia: float, ib: float, th: float, om: float, ira: float, irb: float, h: float,
+                    r: float, d: float) -> Increment:
+            del rates, ira, irb
+            if om == 0.0 and not (watch[0] or watch[1]) and _holds(coef, shaft, ia, ib, th):
+                return ia, ib, th, om, 0.0, 0.0, 0.0, 0.0, 0.0  # no current, held at rest: nothing changes
+            ia, ib, th, om, p, q, w, c, v = _rk4_energy(live[0], ia, ib, th, om, 0.0, 0.0, h, r, d)
+            if (watch[0] and ia * sign_a <= 0.0) or (watch[1] and ib * sign_b <= 0.0):
+                ia, ib, diode = self._diodes_block(ia, ib)
+                watch[:] = [not self._open_a, not self._open_b]
+                live[0] = self._freewheel_rates(shaft, anchor)
+                c += diode
+            return ia, ib, th, om, p, q, w, c, v
+
+        return live[0], substep
+
+    def _freewheel_rates(self, shaft: _Shaft, anchor: _Anchor | None) -> Rates:
+        return _general_rates(self._coef, shaft, anchor, "freewheel", self._open_a, self._open_b, self._sign_a,
+                              self._sign_b)
+
+    def _diodes_block(self, ia: float, ib: float) -> tuple[float, float, float]:
+        """Open the phases whose freewheeling current reached zero; returns the currents and the energy lost."""
+        coef = self._coef
+        lost = 0.0
+        if not self._open_a and ia * self._sign_a <= 0.0:
+            lost += 0.5 * coef.L * ia * ia + coef.M * ia * ib
+            ia, self._open_a = 0.0, True
+        if not self._open_b and ib * self._sign_b <= 0.0:
+            lost += 0.5 * coef.L * ib * ib + coef.M * ia * ib
+            ib, self._open_b = 0.0, True
+        return ia, ib, lost
+
+    def _book_friction(self, shaft: _Shaft, e_fr: float) -> None:
+        """Split the step's friction loss ``e_fr`` between Coulomb, brake and gear by their share of the capacity
+        in the direction the rotor moved; keep the friction torque acting at the end of the step."""
+        moving_up = self._om > 0.0 or (self._om == 0.0 and self._th >= shaft.theta_start)
+        gear = shaft.gear_up if moving_up else shaft.gear_down
+        capacity = shaft.coulomb + shaft.brake + gear
+        if capacity > 0.0:
+            self._e_coul += e_fr * shaft.coulomb / capacity
+            self._e_brake += e_fr * shaft.brake / capacity
+            self._e_gear += e_fr * gear / capacity
+        if self._stuck:
+            x = self._coef.nr * self._th
+            self._friction = -shaft_torque(self._coef.km, self._coef.td, self._ia, self._ib, math.sin(x), math.cos(x),
+                                           shaft.load - shaft.stiffness * (self._th - shaft.theta_start))
+        else:
+            self._friction = -shaft.cap_up if self._om > 0.0 else (shaft.cap_down if self._om < 0.0 else 0.0)
+
+    def _back_emf(self) -> tuple[float, float]:
+        x = self._coef.nr * self._th
+        kom = self._coef.km * self._om
+        return -kom * math.sin(x), kom * math.cos(x)
+
+    def _regulated_voltages(self, ira: float, irb: float, ia: float, ib: float, th: float, om: float,
+                            ) -> tuple[float, float]:
+        """The averaged regulator's clamped voltages at a state."""
+        x = self._coef.nr * th
+        kom = self._coef.km * om
+        return _loop_voltages(self.motor, self.driver, ira, irb, ia, ib, -kom * math.sin(x), kom * math.cos(x))
 
     def _make_state(self) -> MotorState:
         mot = self.motor
         nr = mot.rotor_teeth
         x = nr * self._th
-        s, c = math.sin(x), math.cos(x)
-        km = mot.torque_constant
         msteps = self.driver.microsteps
         phi_cmd = self._k * (0.5 * math.pi / msteps)
         delta = x - phi_cmd
         slips = math.floor(delta / TWO_PI + 0.5)
+        e_a, e_b = self._back_emf()
         return MotorState(
             time=self._t, theta=self._th, omega=self._om, i_a=self._ia, i_b=self._ib, v_a=self._va, v_b=self._vb,
-            e_a=-km * self._om * s, e_b=km * self._om * c, torque=km * (self._ib * c - self._ia * s),
+            e_a=e_a, e_b=e_b, torque=electromagnetic_torque(mot, self._ia, self._ib, self._th),
             i_ref_a=self._ira if self._enabled else 0.0, i_ref_b=self._irb if self._enabled else 0.0,
             commanded_angle=self._k * self._theta_micro, load_angle=delta - TWO_PI * slips,
             lost_steps=4 * abs(slips), enabled=self._enabled, stuck=self._stuck, friction_torque=self._friction)
+
+
+# -------------------------------------------------------------------------------------- integration kernels
+#: ``rates(i_a, i_b, theta, omega, in_a, in_b) -> (di_a, di_b, domega, p_in, p_friction, p_load)``; ``in_a``,
+#: ``in_b`` are the current references (averaged loop) or the bridge voltages (PWM pieces)
+Rates = Callable[[float, float, float, float, float, float], tuple[float, float, float, float, float, float]]
+#: ``(i_a, i_b, theta, omega, electrical in, friction, load work, copper, viscous)`` after a sub-step
+Increment = tuple[float, float, float, float, float, float, float, float, float]
+#: ``substep(rates, i_a, i_b, theta, omega, i_ref_a, i_ref_b, h, R, D) -> Increment``
+Substep = Callable[[Rates, float, float, float, float, float, float, float, float, float], Increment]
+
+
+@dataclass(frozen=True)
+class _Coefficients:
+    """The constants of eq. (1) and the driver the kernels read, computed once per drive."""
+
+    R: float
+    L: float
+    M: float
+    km: float
+    nr: float
+    D: float
+    td: float
+    J: float
+    vs: float
+    l_tau: float  #: L / tau
+    m_tau: float  #: M / tau
+    compensation: float  #: back-EMF feed-forward of the regulator
+
+    @classmethod
+    def of(cls, motor: StepperParams, driver: DriverParams) -> _Coefficients:
+        tau = driver.current_loop_time_constant
+        return cls(motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance, motor.torque_constant,
+                   float(motor.rotor_teeth), motor.viscous_friction, motor.detent_torque, motor.total_inertia,
+                   driver.supply_voltage, motor.phase_inductance / tau, motor.mutual_inductance / tau,
+                   driver.back_emf_compensation)
+
+
+class _Shaft:
+    """What acts on the shaft over one macro step besides the motor: the held load and the friction capacities
+    (a plain slotted class: one is built per macro step)."""
+
+    __slots__ = ("band", "brake", "cap_down", "cap_up", "coulomb", "gear_down", "gear_up", "has_friction", "load",
+                 "stiffness", "theta_start")
+
+    def __init__(self, motor: StepperParams, h: float, load: float, stiffness: float, theta_start: float,
+                 brake: float) -> None:
+        self.load = load  #: load torque at the step start [N*m]
+        self.stiffness = stiffness  #: held-load stiffness [N*m/rad]
+        self.theta_start = theta_start  #: rotor angle at the step start [rad]
+        self.coulomb = motor.coulomb_friction  #: bearing friction capacity [N*m]
+        self.brake = brake  #: brake holding capacity [N*m]
+        #: gear mesh friction against motion in +theta and in -theta [N*m]
+        self.gear_up, self.gear_down = gear_friction(load, motor.gear_efficiency, motor.gear_backdrive_efficiency)
+        self.cap_up = self.coulomb + brake + self.gear_up  #: all friction against motion in +theta [N*m]
+        self.cap_down = self.coulomb + brake + self.gear_down  #: all friction against motion in -theta [N*m]
+        #: Karnopp velocity band: one sub-step's friction impulse [rad/s]
+        self.band = 0.5 * max(self.cap_up, self.cap_down) * h / motor.total_inertia
+        self.has_friction = self.cap_up > 0.0 or self.cap_down > 0.0
+
+
+class _Anchor:
+    """Sub-step start of the recurrent sin/cos evaluation (eq. 2) and the largest error bound it has seen."""
+
+    def __init__(self) -> None:
+        self.x = 0.0
+        self.s = 0.0
+        self.c = 1.0
+        self.bound = 0.0
+
+    def at(self, x: float) -> None:
+        self.x, self.s, self.c = x, math.sin(x), math.cos(x)
+
+    def sin_cos(self, x: float) -> tuple[float, float]:
+        """Eq. (2) about the anchor: ``sin x ~ s + c dx``, ``cos x ~ c - s dx``; bound ``dx^2/2``."""
+        dx = x - self.x
+        self.bound = max(self.bound, step_error_bound(dx))
+        return self.s + self.c * dx, self.c - self.s * dx
+
+
+def _averaged_rates(coef: _Coefficients, shaft: _Shaft) -> Rates:
+    """The hot path: averaged current loop, direct sin/cos; ``in_a``, ``in_b`` are the current references.
+
+    :func:`regulator_voltages` rearranged: unclamped, ``u = v - R i - e = (R + L/tau)(i_ref - i) + (M/tau)(...)
+    - (1 - c) e``, so the clamp only corrects ``u``.
+    """
+    R, L, M, km, nr, D, td, vs, m_tau = coef.R, coef.L, coef.M, coef.km, coef.nr, coef.D, coef.td, coef.vs, coef.m_tau
+    g_self = R + coef.l_tau
+    leak = 1.0 - coef.compensation
+    inv_j = 1.0 / coef.J
+    l_det, m_det = L / (L * L - M * M), M / (L * L - M * M)
+    tl0, kload, th_s = shaft.load, shaft.stiffness, shaft.theta_start
+    band, cap_up, cap_down, has_friction = shaft.band, shaft.cap_up, shaft.cap_down, shaft.has_friction
+    sin, cos = math.sin, math.cos
+
+    def rates(ia: float, ib: float, th: float, om: float, ira: float, irb: float,
+              ) -> tuple[float, float, float, float, float, float]:
+        x = nr * th
+        s = sin(x)
+        c = cos(x)
+        kom = km * om
+        lom = leak * kom
+        da = ira - ia
+        db = irb - ib
+        ua = g_self * da + m_tau * db + lom * s
+        ub = g_self * db + m_tau * da - lom * c
+        va = ua + R * ia - kom * s
+        vb = ub + R * ib + kom * c
+        if va > vs:
+            ua += vs - va
+            va = vs
+        elif va < -vs:
+            ua -= vs + va
+            va = -vs
+        if vb > vs:
+            ub += vs - vb
+            vb = vs
+        elif vb < -vs:
+            ub -= vs + vb
+            vb = -vs
+        tl = tl0 - kload * (th - th_s)
+        tq = shaft_torque(km, td, ia, ib, s, c, tl) - D * om
+        if not has_friction:
+            tf = 0.0
+        elif om > band:
+            tf = -cap_up
+        elif om < -band:
+            tf = cap_down
+        else:
+            tf = static_friction(tq, cap_up, cap_down)
+        return l_det * ua - m_det * ub, l_det * ub - m_det * ua, (tq + tf) * inv_j, va * ia + vb * ib, -tf * om, tl * om
+
+    return rates
+
+
+def _general_rates(coef: _Coefficients, shaft: _Shaft, anchor: _Anchor | None, source: str = "fixed",
+                   open_a: bool = False, open_b: bool = False, sign_a: float = 1.0, sign_b: float = 1.0) -> Rates:
+    """Every other case: ``source`` = ``"loop"`` (averaged regulator, ``in`` = references), ``"fixed"`` (bridge
+    voltages ``in``) or ``"freewheel"`` (bridge off: a conducting phase sees ``-supply*sign(i)`` through its diodes,
+    an open one carries no current); recurrent sin/cos (eq. 2) about ``anchor`` unless it is None."""
+    R, L, M, km, nr, D, td, vs = coef.R, coef.L, coef.M, coef.km, coef.nr, coef.D, coef.td, coef.vs
+    inv_j = 1.0 / coef.J
+    inv_det = 1.0 / (L * L - M * M)
+    tl0, kload, th_s = shaft.load, shaft.stiffness, shaft.theta_start
+    band, cap_up, cap_down, has_friction = shaft.band, shaft.cap_up, shaft.cap_down, shaft.has_friction
+    fw_a = 0.0 if open_a else -vs * sign_a
+    fw_b = 0.0 if open_b else -vs * sign_b
+    l_tau, m_tau, comp = coef.l_tau, coef.m_tau, coef.compensation
+    regulated, fixed, coupled = source == "loop", source == "fixed", not (open_a or open_b)
+    sin, cos = math.sin, math.cos
+
+    def rates(ia: float, ib: float, th: float, om: float, in_a: float, in_b: float,
+              ) -> tuple[float, float, float, float, float, float]:
+        x = nr * th
+        if anchor is None:
+            s = sin(x)
+            c = cos(x)
+        else:
+            s, c = anchor.sin_cos(x)
+        ea, eb = -km * om * s, km * om * c
+        if regulated:
+            va, vb = regulator_voltages(R, l_tau, m_tau, comp, in_a, in_b, ia, ib, ea, eb)
+            va, vb = _clamp(va, vs), _clamp(vb, vs)
+        elif fixed:
+            va, vb = in_a, in_b
+        else:
+            va, vb = fw_a, fw_b
+        ua, ub = va - R * ia - ea, vb - R * ib - eb
+        if coupled:
+            dia, dib = (L * ua - M * ub) * inv_det, (L * ub - M * ua) * inv_det
+        else:
+            dia = 0.0 if open_a else ua / L
+            dib = 0.0 if open_b else ub / L
+        tl = tl0 - kload * (th - th_s)
+        tq = shaft_torque(km, td, ia, ib, s, c, tl) - D * om
+        if not has_friction:
+            tf = 0.0
+        elif om > band:
+            tf = -cap_up
+        elif om < -band:
+            tf = cap_down
+        else:
+            tf = static_friction(tq, cap_up, cap_down)
+        return dia, dib, (tq + tf) * inv_j, va * ia + vb * ib, -tf * om, tl * om
+
+    return rates
+
+
+def _rk4_energy(rates: Rates, ia: float, ib: float, th: float, om: float, in_a: float, in_b: float, h: float,
+                r: float, d: float) -> Increment:
+    """One classical RK4 step of ``rates`` (inputs held) and the energy increments over it with the same stage
+    weights (copper ``r i^2``, viscous ``d omega^2``)."""
+    a1, b1, w1, p1, q1, l1 = rates(ia, ib, th, om, in_a, in_b)
+    h2 = 0.5 * h
+    ia2, ib2, om2 = ia + h2 * a1, ib + h2 * b1, om + h2 * w1
+    a2, b2, w2, p2, q2, l2 = rates(ia2, ib2, th + h2 * om, om2, in_a, in_b)
+    ia3, ib3, om3 = ia + h2 * a2, ib + h2 * b2, om + h2 * w2
+    a3, b3, w3, p3, q3, l3 = rates(ia3, ib3, th + h2 * om2, om3, in_a, in_b)
+    ia4, ib4, om4 = ia + h * a3, ib + h * b3, om + h * w3
+    a4, b4, w4, p4, q4, l4 = rates(ia4, ib4, th + h * om3, om4, in_a, in_b)
+    h6 = h / 6.0
+    copper = h6 * r * (ia * ia + ib * ib + 2.0 * (ia2 * ia2 + ib2 * ib2 + ia3 * ia3 + ib3 * ib3)
+                       + ia4 * ia4 + ib4 * ib4)
+    viscous = h6 * d * (om * om + 2.0 * (om2 * om2 + om3 * om3) + om4 * om4)
+    return (ia + h6 * (a1 + 2.0 * (a2 + a3) + a4), ib + h6 * (b1 + 2.0 * (b2 + b3) + b4),
+            th + h6 * (om + 2.0 * (om2 + om3) + om4), om + h6 * (w1 + 2.0 * (w2 + w3) + w4),
+            h6 * (p1 + 2.0 * (p2 + p3) + p4), h6 * (q1 + 2.0 * (q2 + q3) + q4), h6 * (l1 + 2.0 * (l2 + l3) + l4),
+            copper, viscous)
+
+
+def _holds(coef: _Coefficients, shaft: _Shaft, ia: float, ib: float, th: float) -> bool:
+    """Whether friction can hold a rotor at rest at ``th``: the rest of the shaft torque (:func:`shaft_torque`
+    with the step's load) lies within the capacities."""
+    x = coef.nr * th
+    torque = shaft_torque(coef.km, coef.td, ia, ib, math.sin(x), math.cos(x),
+                          shaft.load - shaft.stiffness * (th - shaft.theta_start))
+    return -shaft.cap_down <= torque <= shaft.cap_up
+
+
+def _pwm_pieces(v_a: float, v_b: float, supply: float, h: float) -> list[tuple[float, float, float]]:
+    """One PWM period ``h`` as pieces ``(v_a, v_b, length)`` of constant bridge voltages: each phase at
+    ``+-supply`` for its duty fraction ``|v|/supply`` (unipolar, slow decay), then 0 V."""
+    on_a, on_b = min(1.0, abs(v_a) / supply) * h, min(1.0, abs(v_b) / supply) * h
+    full_a, full_b = math.copysign(supply, v_a), math.copysign(supply, v_b)
+    cuts = sorted({0.0, on_a, on_b, h})
+    pieces = []
+    for start, end in itertools.pairwise(cuts):
+        middle = 0.5 * (start + end)
+        if end > start:
+            pieces.append((full_a if middle < on_a else 0.0, full_b if middle < on_b else 0.0, end - start))
+    return pieces
+
+
+def _reference_table(driver: DriverParams) -> list[tuple[float, float]]:
+    """Phase current references of one electrical turn (4*microsteps entries), looked up by index mod length."""
+    return [current_references(k, driver.microsteps, driver.current_limit) for k in range(4 * driver.microsteps)]
 
 
 # ------------------------------------------------------------------------------------------ reference solution
@@ -680,14 +873,15 @@ def _clamp_events(args: tuple[Any, ...]) -> list[Any]:
     """Event functions ``v_raw -+ supply_voltage`` of both phases: the kinks of the voltage clamp."""
     motor, driver, i_ref_a, i_ref_b = args[0], args[1], args[2], args[3]
     tau = driver.current_loop_time_constant
-    r, ell, m, vs = motor.phase_resistance, motor.phase_inductance, motor.mutual_inductance, driver.supply_voltage
+    r, l_tau, m_tau = motor.phase_resistance, motor.phase_inductance / tau, motor.mutual_inductance / tau
+    vs, comp = driver.supply_voltage, driver.back_emf_compensation
     km, nr = motor.torque_constant, motor.rotor_teeth
 
     def raw(y: Sequence[float]) -> tuple[float, float]:
         x = nr * y[2]
-        va = r * i_ref_a + (ell * (i_ref_a - y[0]) + m * (i_ref_b - y[1])) / tau - km * y[3] * math.sin(x)
-        vb = r * i_ref_b + (ell * (i_ref_b - y[1]) + m * (i_ref_a - y[0])) / tau + km * y[3] * math.cos(x)
-        return va, vb
+        kom = km * y[3]
+        return regulator_voltages(r, l_tau, m_tau, comp, i_ref_a, i_ref_b, y[0], y[1], -kom * math.sin(x),
+                                  kom * math.cos(x))
 
     def make(phase: int, sign: float) -> Any:
         def event(t: float, y: Sequence[float], *_: Any) -> float:
@@ -843,8 +1037,23 @@ def stepper_preset_values(name: str) -> dict[str, Any]:
 
 
 __all__: list[str] = [
-    "EnergyLedger", "MotorState", "Segment", "SolverComparison", "StepperDrive", "StepperParams",
-    "compare_solvers", "config_dir", "electromagnetic_torque", "holding_torque", "jacobian", "reference_trajectory",
+    "EnergyLedger",
+    "MotorState",
+    "Segment",
+    "SolverComparison",
+    "StepperDrive",
+    "StepperParams",
+    "compare_solvers",
+    "config_dir",
+    "electromagnetic_torque",
+    "jacobian",
+    "reference_trajectory",
+    "regulator_voltages",
     "rhs",
-    "split_parameters", "stepper_preset", "stepper_preset_values", "voltage_limited_current",
+    "shaft_torque",
+    "split_parameters",
+    "static_friction",
+    "stepper_preset",
+    "stepper_preset_values",
+    "voltage_limited_current",
 ]

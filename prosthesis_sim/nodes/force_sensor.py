@@ -12,6 +12,7 @@ from typing import Any
 from geometry_msgs.msg import WrenchStamped
 
 from prosthesis_base.ros import diagnostics as diag
+from prosthesis_base.ros.changes import StepBoundaryChanges
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -22,9 +23,10 @@ from prosthesis_sim.models.sensor import ForceSensor, ForceSensorParams
 class ForceSensorNode(ShellNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("force_sensor", **node_options)
-        self.params = declare(self, ForceSensorParams)
+        self.params = declare(self, ForceSensorParams, read_only=("seed",))  # names the run's noise stream
         self.sensor = ForceSensor(self.params)
-        self.live.track(ForceSensorParams, self.params, self._on_params)
+        self.changes = StepBoundaryChanges(self)
+        self.live.track(ForceSensorParams, self.params, self.changes.deferred(self._retune))
         self.contact = StampedInput(self, WrenchStamped, "contact/wrench", validate=check_wrench)
         self.out = wrench("fingertip_sensor")
         self.pub = self.create_publisher(WrenchStamped, "fingertip/wrench", STATE_QOS)
@@ -33,11 +35,12 @@ class ForceSensorNode(ShellNode):
         self.start(self._step, self._publish, inputs=[self.contact])
         diag.Diagnostics(self, self._report)
 
-    def _on_params(self, params: ForceSensorParams) -> None:
+    def _retune(self, params: ForceSensorParams) -> None:
         self.params = params
-        self.sensor = ForceSensor(params)
+        self.sensor.retune(params)
 
     def _step(self, t_from: int, t_to: int) -> None:
+        self.changes.apply_due(t_from)
         msg = self.read(self.contact)
         true_force = float(msg.wrench.force.z) if msg is not None else 0.0
         self.last = self.sensor.sample(t_to / NS_PER_S, true_force)

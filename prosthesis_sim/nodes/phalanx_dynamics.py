@@ -18,6 +18,7 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 
 from prosthesis_base.ros import diagnostics as diag
+from prosthesis_base.ros.changes import StepBoundaryChanges
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -38,9 +39,10 @@ from prosthesis_sim.plant import rod_drive
 class PhalanxDynamicsNode(ShellNode):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("phalanx_dynamics", **node_options)
-        self.params = declare(self, FingerParams)
+        self.params = declare(self, FingerParams, read_only=("joint_names",))  # the joint_states layout
         self.finger = FingerSide(self.params, object_for(self.params))
-        self.live.track(FingerParams, self.params, self._on_params)
+        self.changes = StepBoundaryChanges(self)
+        self.live.track(FingerParams, self.params, self.changes.deferred(self._retune))
         self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
         self.joint_msg = joint_state(self.params.joint_names, PALM_FRAME)
         self.load_msg = wrench(MOTOR_FRAME)
@@ -52,13 +54,12 @@ class PhalanxDynamicsNode(ShellNode):
         self.start(self._step, self._publish, inputs=[self.motor])
         diag.Diagnostics(self, self._report)
 
-    def _on_params(self, params: FingerParams) -> None:
-        q = self.finger.state.positions[0]
+    def _retune(self, params: FingerParams) -> None:
         self.params = params
-        self.finger = FingerSide(params, object_for(params))
-        self.finger.reset(q)
+        self.finger.retune(params, object_for(params))
 
     def _step(self, t_from: int, t_to: int) -> None:
+        self.changes.apply_due(t_from)
         motor = self.read(self.motor)
         theta, omega = (float(motor.position[0]), float(motor.velocity[0])) if motor is not None else (0.0, 0.0)
         x, v = rod_drive(self.params, theta, omega)

@@ -19,7 +19,9 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
+from prosthesis_base.params import specs
 from prosthesis_base.ros import diagnostics as diag
+from prosthesis_base.ros.changes import StepBoundaryChanges
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, StampedInput
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -32,9 +34,9 @@ from prosthesis_base.ros.shell import (
     fill_joint_state,
     joint_state,
 )
+from prosthesis_base.shell_params import CommandWiring
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.stepper import StepperDrive, StepperParams
-from prosthesis_sim.node_params import StepperWiring
 
 MOTOR = ["motor"]
 PHASES = ["phase_a", "phase_b"]
@@ -58,10 +60,11 @@ class StepperDriverNode(ShellNode):
         super().__init__("stepper_driver", **node_options)
         self.motor = declare(self, StepperParams)
         self.driver = declare(self, DriverParams)
-        self.wiring = declare(self, StepperWiring)
+        self.wiring = declare(self, CommandWiring, read_only=specs(CommandWiring))  # sets up the inputs
         self.drive = StepperDrive(self.motor, self.driver)
-        self.live.track(StepperParams, self.motor, lambda p: self._rebuild(motor=p))
-        self.live.track(DriverParams, self.driver, lambda p: self._rebuild(driver=p))
+        self.changes = StepBoundaryChanges(self)
+        self.live.track(StepperParams, self.motor, self.changes.deferred(lambda p: self._retune(motor=p)))
+        self.live.track(DriverParams, self.driver, self.changes.deferred(lambda p: self._retune(driver=p)))
         self.command = StampedInput(self, JointState, "motor/command", required=self.wiring.wait_for_command,
                                     validate=check_command)
         self.load = StampedInput(self, WrenchStamped, "motor/load", validate=check_wrench)
@@ -77,11 +80,10 @@ class StepperDriverNode(ShellNode):
         self.enable.ack = participant.acknowledge
         diag.Diagnostics(self, self._report)
 
-    def _rebuild(self, motor: StepperParams | None = None, driver: DriverParams | None = None) -> None:
+    def _retune(self, motor: StepperParams | None = None, driver: DriverParams | None = None) -> None:
         self.motor = motor or self.motor
         self.driver = driver or self.driver
-        theta = self.drive.state.theta
-        self.drive = StepperDrive(self.motor, self.driver, theta0=theta)
+        self.drive.retune(self.motor, self.driver)
 
     def _apply_commands(self) -> None:
         cmd = self.read(self.command)
@@ -92,6 +94,7 @@ class StepperDriverNode(ShellNode):
             self.drive.set_enabled(bool(self.enable.value.data))
 
     def _step(self, t_from: int, t_to: int) -> None:
+        self.changes.apply_due(t_from)
         self._apply_commands()
         load, brake = self.read(self.load), self.read(self.brake)
         load_torque = float(load.wrench.torque.z) if load is not None else 0.0

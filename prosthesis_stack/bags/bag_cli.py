@@ -13,6 +13,7 @@ from prosthesis_stack.bags.writer import BagWriterError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The ``prosthesis bag`` subcommands: ``info``, ``repair``."""
     sub = parser.add_subparsers(dest="bag_command", required=True, metavar="ACTION")
     info = sub.add_parser("info", help="duration, start/end, topics, types, counts, rates of a bag")
     info.add_argument("bag", help="bag directory (holds metadata.yaml)")
@@ -26,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run the chosen bag subcommand; its exit status."""
     try:
         if args.bag_command == "info":
             from prosthesis_stack.bags.info import bag_summary, format_info, topic_spans

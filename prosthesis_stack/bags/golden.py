@@ -34,8 +34,9 @@ from rosbags.interfaces import ConnectionExtRosbag2
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
+from prosthesis_stack import registry
 from prosthesis_stack.bags.reader import BagError, BagReader
-from prosthesis_stack.bags.topics import CONTRACT_TOPICS, resolve_name
+from prosthesis_stack.bags.topics import default_topics, resolve_name
 from prosthesis_stack.bags.writer import jazzy_typestore
 from prosthesis_stack.reference import Scenario
 
@@ -51,7 +52,11 @@ GOLDEN_SCENARIOS: dict[str, Scenario] = {
     "grasp_hold_release": Scenario(duration=1.8, commands=((0.05, 20.0), (1.0, 0.0)), name="grasp_hold_release"),
     # close to the 70 N limit: HOLDING at ~1.2 s
     "max_grip": Scenario(duration=1.4, commands=((0.05, 70.0),), name="max_grip"),
+    # a creeping foam (GOLDEN_OVERRIDES): HOLDING at ~1.1 s, one re-squeeze at ~2.7 s, release at 3.4 s
+    "hold_creep": Scenario(duration=3.6, commands=((0.05, 20.0), (3.4, 0.0)), name="hold_creep"),
 }
+#: parameter overrides a golden scenario is recorded with (the command line's --set wins)
+GOLDEN_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {"hold_creep": {"phalanx_dynamics": {"object": "firm_foam"}}}
 
 OVERRIDES_KEY = "prosthesis_stack.golden.overrides"  # custom_data: JSON {node: {param: value}}
 DEFAULT_DECIMATION = 5
@@ -60,9 +65,9 @@ EVENT_TOPICS = ("grasp/state", "brake/command", "motor/enable")
 
 
 def recorded_topics(namespace: str) -> list[str]:
-    """What a regress/golden run records: the contract topics of ``namespace`` and /clock, no /diagnostics."""
-    return [resolve_name(t.name, namespace) for t in CONTRACT_TOPICS
-            if t.recorded_by_default and t.name != "/diagnostics"]
+    """What a regress/golden run records: the recorded interface topics of ``namespace`` and /clock, no
+    /diagnostics."""
+    return [name for name in default_topics(namespace) if name != "/diagnostics"]
 
 
 def record_scenario(spec: GraphSpec, scenario: Scenario, *, diagnostics: bool = False, patience: float = 60.0,
@@ -83,12 +88,12 @@ def record_scenario(spec: GraphSpec, scenario: Scenario, *, diagnostics: bool = 
         msg = "record_scenario needs GraphSpec.record"
         raise ValueError(msg)
     overrides = {k: dict(v) for k, v in spec.overrides.items()}
-    rec = overrides.setdefault("bag_recorder", {})
-    from prosthesis_stack.graph import CONTROLLER_NODE, PLANT_NODES
-
+    (recorder,) = registry.names("recorder")
+    (clock,) = registry.names("clock")
+    rec = overrides.setdefault(recorder, {})
     rec.setdefault("input_timeout", patience)
-    overrides.setdefault("sim_clock", {}).setdefault("participant_timeout", patience)
-    for node in (*PLANT_NODES, CONTROLLER_NODE):
+    overrides.setdefault(clock, {}).setdefault("participant_timeout", patience)
+    for node in registry.names(*registry.FINGER_ROLES):
         overrides.setdefault(node, {}).setdefault("input_timeout", patience)
     if not diagnostics:
         rec.setdefault("topics", [t for ns in spec.namespaces() for t in recorded_topics(ns)])
@@ -175,6 +180,7 @@ def make_golden(outdir: Path | str, name: str, scenario: Scenario, *, decimate: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m prosthesis_stack.bags.golden``: record the golden bags; exit 2 on an unusable input."""
     parser = argparse.ArgumentParser(prog="python -m prosthesis_stack.bags.golden", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("outdir", help="folder for the golden bags (one bag directory per scenario)")
@@ -188,16 +194,19 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="parameter override for the graph, stored in the bag for regress (repeatable)")
     args = parser.parse_args(argv)
     from prosthesis_base.ros.runtime import default_to_loopback
-    from prosthesis_stack.bags.regress import RegressError, parse_overrides
+    from prosthesis_stack.overrides import parse_overrides
 
     default_to_loopback()
     Path(args.outdir).mkdir(parents=True, exist_ok=True)
     try:
         overrides = parse_overrides(args.overrides)
         for name in args.scenario or sorted(GOLDEN_SCENARIOS):
+            recorded = {node: dict(values) for node, values in GOLDEN_OVERRIDES.get(name, {}).items()}
+            for node, values in overrides.items():
+                recorded.setdefault(node, {}).update(values)
             make_golden(args.outdir, name, GOLDEN_SCENARIOS[name], decimate=args.decimate, log_dir=args.log_dir,
-                        composed=args.composed, overrides=overrides)
-    except (BagError, FileExistsError, ValueError, RegressError) as err:
+                        composed=args.composed, overrides=recorded)
+    except (BagError, FileExistsError, ValueError) as err:
         print(f"golden: error: {err}", file=sys.stderr)
         return 2
     return 0

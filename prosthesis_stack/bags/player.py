@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Generic, TypeVar
 
@@ -42,27 +42,6 @@ class PlaybackOptions:
             raise PlaybackError(msg)
 
 
-def schedule(stamps_ns: Sequence[int], rate: float = 1.0, start_offset_ns: int = 0) -> list[float | None]:
-    """Wall-clock delay [s] after playback start for each stamp, None for a stamp before the start offset.
-
-    Pure version of what :class:`Player` does (no pauses): the first stamp is the bag start, stamps are
-    taken in the order given, and a stamp earlier than the latest one seen is due together with it.
-    """
-    if not stamps_ns:
-        return []
-    origin = stamps_ns[0] + start_offset_ns
-    out: list[float | None] = []
-    latest = 0.0
-    for stamp in stamps_ns:
-        if stamp < origin:
-            out.append(None)
-            continue
-        delay = max((stamp - origin) / 1e9 / rate, latest)
-        latest = delay
-        out.append(delay)
-    return out
-
-
 class PlaybackClock:
     """Maps bag time to wall time at ``rate``, with pause and resume. Thread-safe through :class:`Player`."""
 
@@ -87,13 +66,16 @@ class PlaybackClock:
 
     @property
     def paused(self) -> bool:
+        """True between :meth:`pause` and :meth:`resume`."""
         return self._paused_at is not None
 
     def pause(self) -> None:
+        """Freeze bag time now."""
         if self._paused_at is None:
             self._paused_at = self._now()
 
     def resume(self) -> None:
+        """Let bag time run again, shifted by the pause."""
         if self._paused_at is not None:
             self._paused_total += self._now() - self._paused_at
             self._paused_at = None
@@ -159,27 +141,32 @@ class Player(Generic[T]):
     # -- control from other threads ------------------------------------------------------------------------
 
     def pause(self) -> None:
+        """Hold playback (any thread)."""
         with self._cond:
             self.clock.pause()
             self._cond.notify_all()
 
     def resume(self) -> None:
+        """Continue playback (any thread)."""
         with self._cond:
             self.clock.resume()
             self._cond.notify_all()
 
     def stop(self) -> None:
+        """End playback; :meth:`run` returns (any thread)."""
         with self._cond:
             self._stopped = True
             self._cond.notify_all()
 
     @property
     def paused(self) -> bool:
+        """True while playback is held."""
         with self._cond:
             return self.clock.paused
 
     @property
     def stopped(self) -> bool:
+        """True once :meth:`stop` was called."""
         return self._stopped
 
     # -- playback ------------------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ class RunData:
     topics_found: dict[str, str] = field(default_factory=dict)
 
     def add(self, topic: str, label: str, t: float, y: float) -> None:
+        """Append one sample ``(t, y)`` to the series ``label`` of ``topic``."""
         s = self.series.setdefault(topic, {}).setdefault(label, Series(label))
         s.t.append(t)
         s.y.append(y)
@@ -110,6 +111,7 @@ def load_run(path: Path | str, namespace: str | None = None) -> RunData:
 
 @dataclass(frozen=True)
 class Panel:
+    """One subplot: its title, y label and the topics it draws."""
     title: str
     ylabel: str
     topics: tuple[str, ...]
@@ -176,6 +178,7 @@ def plot_run(data: RunData, output: Path | str, title: str = "") -> list[str]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``prosthesis plot``."""
     parser.add_argument("bag", help="bag directory")
     parser.add_argument("-o", "--output", default="run.png", help="PNG to write (default run.png)")
     parser.add_argument("--namespace", default=None, help="finger namespace (default: the one in the bag)")
@@ -183,6 +186,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Plot a recorded run into a PNG; exit 2 when the bag is unusable."""
     try:
         data = load_run(args.bag, args.namespace)
         notes = plot_run(data, args.output, args.title if args.title is not None else Path(args.bag).name)

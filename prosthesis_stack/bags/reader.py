@@ -51,6 +51,7 @@ class BagSummary:
 
     @property
     def duration_ns(self) -> int:
+        """Bag time from the first to the last message [ns]."""
         return max(0, self.end_ns - self.start_ns)
 
 
@@ -131,6 +132,7 @@ class BagReader:
 
     @property
     def connections(self) -> list[Connection]:
+        """The bag's connections (topic, type, QoS)."""
         return list(self._reader.connections)
 
     @property
@@ -139,6 +141,7 @@ class BagReader:
         return {c.topic: c.msgtype for c in self._reader.connections}
 
     def summary(self) -> BagSummary:
+        """What ``prosthesis bag info`` shows: storage, files, duration, topics with counts."""
         reader2 = self._reader.readers[0]
         meta_storage = _storage_identifier(self.path)
         files = tuple(p.name for p in storage_files(self.path))
@@ -209,6 +212,7 @@ class BagReader:
     # -- context manager ----------------------------------------------------------------------------------
 
     def close(self) -> None:
+        """Close the underlying rosbags reader (idempotent)."""
         if self._open:
             self._open = False
             self._reader.close()

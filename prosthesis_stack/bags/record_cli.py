@@ -14,6 +14,7 @@ from prosthesis_stack.bags.writer import DEFAULT_FLUSH_INTERVAL, STORAGES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``prosthesis record``."""
     parser.add_argument("-o", "--output", default="", help="bag directory to create (default rosbag2_<date>)")
     parser.add_argument("--storage", choices=STORAGES, default="mcap", help="storage plugin (default mcap)")
     what = parser.add_mutually_exclusive_group()
@@ -40,6 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Record until Ctrl-C (or ``--duration``); the recorder's exit status."""
     from rclpy.parameter import Parameter
 
     from prosthesis_stack.nodes.bag_recorder import run as run_recorder

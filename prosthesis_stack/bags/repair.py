@@ -56,9 +56,11 @@ class RepairReport:
 
     @property
     def message_count(self) -> int:
+        """Messages recovered, all topics."""
         return sum(self.counts.values())
 
     def summary_line(self) -> str:
+        """The one line ``prosthesis bag repair`` prints."""
         if self.already_readable:
             return f"{self.path}: bag is readable ({self.message_count} messages), nothing to repair"
         tail = f"; dropped {self.dropped_bytes} bytes at the end ({self.stop_reason})" if self.dropped_bytes else ""

@@ -12,6 +12,7 @@ from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``prosthesis replay``."""
     parser.add_argument("bag", help="bag directory")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1.0)")
     parser.add_argument("--clock", action="store_true", help="publish /clock from the bag timestamps")
@@ -31,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Replay until the bag ends (or Ctrl-C); the player's exit status."""
     from prosthesis_stack.bags.player import PlaybackError, PlaybackOptions
     from prosthesis_stack.bags.reader import BagError, open_bag
 

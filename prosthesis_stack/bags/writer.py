@@ -32,7 +32,6 @@ from rosbags.typesys.store import Typestore
 
 Storage = Literal["mcap", "sqlite3"]
 STORAGES: tuple[Storage, ...] = ("mcap", "sqlite3")
-STORAGE_SUFFIX: dict[Storage, str] = {"mcap": ".mcap", "sqlite3": ".db3"}
 
 #: flush at least this often [s]: after a SIGKILL at most this much of the recording is lost
 DEFAULT_FLUSH_INTERVAL = 0.5
@@ -118,8 +117,6 @@ class BagWriter:
         self._monotonic = monotonic
         self._connections: dict[str, Connection] = {}
         self._counts: dict[str, int] = {}
-        self._bytes = 0
-        self._flushes = 0
         self._closed = False
         try:
             self._writer = Writer(self.path, version=9, storage_plugin=_PLUGINS[self.storage])
@@ -172,6 +169,7 @@ class BagWriter:
         return self
 
     def has_topic(self, topic: str) -> bool:
+        """True once ``topic`` has a connection in the bag."""
         return topic in self._connections
 
     def write(self, topic: str, stamp_ns: int, data: bytes | memoryview) -> None:
@@ -186,7 +184,6 @@ class BagWriter:
             raise BagWriterError(msg)
         self._writer.write(conn, stamp_ns, data)
         self._counts[topic] += 1
-        self._bytes += len(data)
         self.flush_if_due()
 
     def set_custom_data(self, key: str, value: str) -> None:
@@ -214,7 +211,6 @@ class BagWriter:
                 os.fsync(storage.bio.fileno())
         elif isinstance(storage, Sqlite3Writer):
             storage.conn.commit()
-        self._flushes += 1
         self._last_flush = self._monotonic()
 
     # -- state ---------------------------------------------------------------------------------------------
@@ -226,16 +222,8 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
+        """Messages written, all topics."""
         return sum(self._counts.values())
-
-    @property
-    def byte_count(self) -> int:
-        """Payload bytes written (CDR data only)."""
-        return self._bytes
-
-    @property
-    def flush_count(self) -> int:
-        return self._flushes
 
     @property
     def topics(self) -> dict[str, str]:
@@ -244,12 +232,8 @@ class BagWriter:
 
     @property
     def closed(self) -> bool:
+        """True after :meth:`close`."""
         return self._closed
-
-    @property
-    def storage_file(self) -> Path:
-        """The storage file inside the bag directory."""
-        return self.path / f"{self.path.name}{STORAGE_SUFFIX[self.storage]}"
 
     # -- closing -------------------------------------------------------------------------------------------
 

@@ -14,6 +14,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from prosthesis_base import domains
+
 KEYS: tuple[str, ...] = (
     "plant_speedup_vs_solve_ivp",
     "sweep_speedup_vs_loop",
@@ -56,10 +58,10 @@ class Section:
 
 
 def ensure_ros_env() -> None:
-    """Loopback-only discovery, and a ROS domain of this run's own unless the caller set one."""
+    """Loopback-only discovery, and a ROS domain of this run's own, claimed for the process's life from the
+    locked allocator the tests use (:mod:`prosthesis_base.domains`): the shell's domain may carry other graphs."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if "ROS_DOMAIN_ID" not in os.environ:
-        os.environ["ROS_DOMAIN_ID"] = str(100 + os.getpid() % 100)  # 100..199: clear of the tests' 10..99
+    os.environ["ROS_DOMAIN_ID"] = str(domains.claim_for_process())
 
 
 def machine() -> dict[str, str | int]:

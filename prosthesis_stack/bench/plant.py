@@ -11,7 +11,7 @@ integrate exactly those segments of :func:`~prosthesis_sim.models.stepper.rhs`:
   (:func:`~prosthesis_sim.models.stepper.reference_trajectory`, Radau rtol 1e-10 restarted at the clamp kinks).
 
 Figure: ``plant_speedup_vs_solve_ivp`` = the faster baseline's wall time / the integrator's wall time.
-Coulomb friction is set to 0 for all three (the reference ODE has no stick phase).
+Coulomb friction is set to 0 and the gear ideal for all three (the reference ODE has no stick phase).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def run(quick: bool) -> Section:
 
     section = Section()
     cfg = SystemConfig.from_files()
-    motor = replace(cfg.motor, coulomb_friction=0.0)
+    motor = replace(cfg.motor, coulomb_friction=0.0, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
     driver = cfg.driver
     dt = cfg.step
     steps = 12 if quick else 60

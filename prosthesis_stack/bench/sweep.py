@@ -1,75 +1,55 @@
-"""Design sweep: ``sweep_vectorized`` against ``sweep_loop`` (same numbers, one config at a time in Python).
+"""Design sweep: ``sweep_vectorized`` against ``sweep_loop`` (same numbers, one design at a time in Python).
 
-Both come from :mod:`prosthesis_stack.design.sweep` (imported lazily: if it is missing the figure is null with the
-reason). The grid is 40 gear ratios x 25 pulley radii = 1,000 configurations (``--quick``: 8 x 5 = 40), spanning
-+-50 % around the shipped ``gear_ratio`` and ``pulley_radius``. Figure: ``sweep_speedup_vs_loop`` = loop time /
-vectorized time (best of a few vectorized runs, one loop run), after checking both gave the same numbers.
+Both come from :mod:`prosthesis_stack.design.sweep`. The grid is 5 gear ratios x 4 pulley radii x 5 closing speeds
+x 5 current limits x 2 supply voltages = 1,000 designs (``--quick``: 2 x 2 x 2 x 5 x 1 = 40), spanning +-50 %
+around the shipped gear, pulley, speed, current and voltage. The loop calls every model function on each design's
+own parameter objects; the design-independent part (object preset, contact pose, closing path: ``grasp_setup``)
+is computed once and given to both, so neither re-reads a file per design. Figure:
+``sweep_speedup_vs_loop`` = loop time / vectorized time (best of a few vectorized runs, one loop run), after
+checking both gave the same numbers.
 """
 
 from __future__ import annotations
 
-import importlib
 import time
-from typing import Any
+from dataclasses import fields
+
+import numpy as np
 
 from prosthesis_stack.bench import Section, best_of
+from prosthesis_stack.design.sweep import SweepResult, grasp_setup, sweep_loop, sweep_vectorized
+from prosthesis_stack.system import SystemConfig
 
 KEY = "sweep_speedup_vs_loop"
 
 
-def _same(a: Any, b: Any) -> bool | None:
-    """True/False when the two results can be compared numerically, None when their shape is unknown."""
-    try:
-        import numpy as np
-
-        def arrays(x: Any) -> list[Any]:
-            if hasattr(x, "__dataclass_fields__"):
-                x = {k: getattr(x, k) for k in x.__dataclass_fields__}
-            if isinstance(x, dict):
-                return [np.asarray(x[k], dtype=float) for k in sorted(x) if np.asarray(x[k]).dtype.kind in "fiub"]
-            if isinstance(x, tuple | list):
-                return [np.asarray(v, dtype=float) for v in x]
-            return [np.asarray(x, dtype=float)]
-
-        xa, xb = arrays(a), arrays(b)
-        if not xa or len(xa) != len(xb):
-            return None
-        return all(u.shape == v.shape and bool(np.allclose(u, v, rtol=1e-6, atol=1e-9, equal_nan=True))
-                   for u, v in zip(xa, xb, strict=True))
-    except Exception:
-        return None
+def _same(a: SweepResult, b: SweepResult) -> bool:
+    """Every figure of the two sweep results equal (to rounding; NaN and inf where the other has them)."""
+    names = [f.name for f in fields(a) if f.name != "designs"]
+    return all(bool(np.allclose(getattr(a, n), getattr(b, n), rtol=1e-9, atol=1e-12, equal_nan=True)) for n in names)
 
 
 def run(quick: bool) -> Section:
-    import numpy as np
-
-    from prosthesis_stack.system import SystemConfig
-
     section = Section()
-    try:
-        mod = importlib.import_module("prosthesis_stack.design.sweep")
-        vectorized, loop = mod.sweep_vectorized, mod.sweep_loop
-    except (ImportError, AttributeError) as err:
-        section.put(KEY, None, f"prosthesis_stack.design.sweep not available ({err})")
-        return section
     cfg = SystemConfig.from_files()
-    n_gear, n_pulley = (8, 5) if quick else (40, 25)
-    gears = np.linspace(0.5, 1.5, n_gear) * cfg.finger.gear_ratio
-    pulleys = np.linspace(0.5, 1.5, n_pulley) * cfg.finger.pulley_radius
-    try:
-        result_v = vectorized(gears, pulleys, cfg)
-        t_vec = best_of(lambda: vectorized(gears, pulleys, cfg), 3 if quick else 5)
-        t0 = time.perf_counter()
-        result_l = loop(gears, pulleys, cfg)
-        t_loop = time.perf_counter() - t0
-    except Exception as err:  # another helper's module, possibly half-written
-        section.put(KEY, None, f"the sweep raised {type(err).__name__}: {err}")
-        return section
+    counts = (2, 2, 2, 5, 1) if quick else (5, 4, 5, 5, 2)
+    shipped = (cfg.finger.gear_ratio, cfg.finger.pulley_radius, cfg.grasp.close_speed, cfg.driver.current_limit,
+               cfg.driver.supply_voltage)
+    axes = [np.linspace(0.5, 1.5, n) * x if n > 1 else np.array([x]) for n, x in zip(counts, shipped, strict=True)]
+    mesh = [m.ravel() for m in np.meshgrid(*axes, indexing="ij")]
+    gears, pulleys = mesh[0], mesh[1]
+    design = {"close_speed": mesh[2], "current_limit": mesh[3], "supply_voltage": mesh[4], "setup": grasp_setup(cfg)}
+    n_designs = gears.size
+    result_v = sweep_vectorized(gears, pulleys, cfg, **design)
+    t_vec = best_of(lambda: sweep_vectorized(gears, pulleys, cfg, **design), 3 if quick else 5)
+    t0 = time.perf_counter()
+    result_l = sweep_loop(gears, pulleys, cfg, **design)
+    t_loop = time.perf_counter() - t0
     same = _same(result_v, result_l)
-    section.details.append(f"sweep: {n_gear * n_pulley} configs; vectorized {t_vec * 1e3:.1f} ms, loop "
+    section.details.append(f"sweep: {n_designs} designs; vectorized {t_vec * 1e3:.1f} ms, loop "
                            f"{t_loop * 1e3:.1f} ms; results equal: {same}")
-    if same is False:
-        section.put(KEY, None, "sweep_vectorized and sweep_loop gave different numbers")
+    if same:
+        section.put(KEY, t_loop / t_vec)
     else:
-        section.put(KEY, t_loop / t_vec, None if same else "results not compared (unknown result shape)")
+        section.put(KEY, None, "sweep_vectorized and sweep_loop gave different numbers")
     return section

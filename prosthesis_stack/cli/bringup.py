@@ -4,6 +4,11 @@ One process per node by default (``--composed``: all nodes in one process with o
 runs a hand of five namespaced fingers (``/finger1`` … ``/finger5``); ``--no-controller`` leaves the plant to an
 external controller on ``motor/command``, ``motor/enable`` and ``brake/command``. DDS stays on loopback unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is set by the user.
+
+A node whose process dies does not take the others down: ``--on-exit`` chooses, per node, to continue without it
+(default), respawn it (``--respawn``) or shut everything down (:mod:`prosthesis_stack.supervisor`). Exit code 0
+when nothing died, 1 when a node's process exited on its own (a summary on stderr says which, how and how often it
+was respawned), 2 for a bad parameter.
 """
 
 from __future__ import annotations
@@ -11,13 +16,13 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-import threading
 import time
 from types import FrameType
 from typing import Any
 
 from prosthesis_base.errors import ConfigError, ParameterError
 from prosthesis_stack.graph import Graph, GraphSpec
+from prosthesis_stack.supervisor import ExitPolicy, Supervisor, policies, supervised
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -26,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--namespace", default="/finger", help="finger namespace (default /finger)")
     parser.add_argument("--fingers", type=int, default=1, help="number of fingers (namespaces NS1..NSn if > 1)")
     parser.add_argument("--no-controller", action="store_true", help="plant only: bring your own controller")
+    parser.add_argument("--participant", action="append", default=[], metavar="FQN",
+                        help="lockstep: also wait each step for this node's /lockstep/done (your controller, "
+                             "e.g. /my_controller; docs/own_controller.md); repeatable")
     parser.add_argument("--params-file", action="append", default=[], metavar="F",
                         help="ROS params-file (or a shipped preset name such as motor_pm48); repeatable")
     parser.add_argument("--set", action="append", default=[], metavar="NODE.PARAM=VALUE",
@@ -38,6 +46,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=float, default=0.0,
                         help="stop after this much simulated (lockstep) or wall (realtime) time [s]; 0 = until Ctrl-C")
     parser.add_argument("--log-dir", help="write each node's output to a log file here")
+    parser.add_argument("--on-exit", action="append", default=[], metavar="[NODE=]POLICY",
+                        help="when a node's process exits: continue (default), respawn or shutdown; for the finger "
+                             "nodes, or NODE=POLICY for one node (e.g. force_sensor=respawn); repeatable")
+    parser.add_argument("--respawn", action="store_true", help="same as --on-exit respawn")
+    parser.add_argument("--respawn-delay", type=float, default=ExitPolicy().respawn_delay,
+                        help="back-off before the first respawn [s]; doubles with each one")
+    parser.add_argument("--max-respawns", type=int, default=ExitPolicy().max_respawns,
+                        help="respawns of one node in a run before it stays down")
 
 
 def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -54,16 +70,33 @@ def parse_overrides(items: list[str]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def policies_from_args(args: argparse.Namespace) -> dict[str, ExitPolicy]:
+    """``--on-exit`` / ``--respawn`` → exit policy per node name (``ParameterError`` for an unknown policy)."""
+    default = "respawn" if args.respawn else "continue"
+    per_node: dict[str, str] = {}
+    for item in args.on_exit:
+        node, sep, action = item.rpartition("=")
+        if sep and not node:
+            raise ConfigError(f"--on-exit {item!r}: expected POLICY or NODE=POLICY")
+        if sep:
+            per_node[node] = action
+        else:
+            default = action
+    return policies(default, per_node, respawn_delay=args.respawn_delay, max_respawns=args.max_respawns)
+
+
 def spec_from_args(args: argparse.Namespace) -> GraphSpec:
     if args.fingers < 1:
         raise ConfigError(f"--fingers {args.fingers}: must be at least 1")
-    return GraphSpec(
+    spec = GraphSpec(
         mode=args.mode, composed=args.composed, namespace=args.namespace, fingers=args.fingers,
         controller=not args.no_controller, params_files=list(args.params_file),
+        extra_participants=["/" + name.strip("/") for name in args.participant],
         overrides=parse_overrides(args.set), step=args.step, real_time_factor=args.real_time_factor,
         end_time=args.duration if args.mode == "lockstep" else 0.0, record=args.record, storage=args.storage,
         log_dir=args.log_dir,
     )
+    return supervised(spec) if spec.mode == "lockstep" else spec
 
 
 class StopRequested(Exception):  # noqa: N818 - a signal, not an error
@@ -77,73 +110,106 @@ def _raise_stop(signum: int, frame: FrameType | None) -> None:
 def run(args: argparse.Namespace) -> int:
     try:
         spec = spec_from_args(args)
+        exit_policies = policies_from_args(args)
         graph = Graph(spec)
     except (ConfigError, ParameterError) as exc:
         print(f"prosthesis bringup: {exc}", file=sys.stderr)
         return 2
     signal.signal(signal.SIGTERM, _raise_stop)
     signal.signal(signal.SIGINT, _raise_stop)
+    monitor: _GraphMonitor | None = None
+    supervisor: Supervisor | None = None
     try:
+        monitor = _GraphMonitor(follow_clock=spec.mode == "lockstep" and args.duration > 0)
+        supervisor = Supervisor(graph, exit_policies, notify=monitor.notify_exit, changed=monitor.changed,
+                                log=_say)
         graph.start()
         print(f"prosthesis bringup: {len(graph.processes)} process(es), {spec.mode}, fingers "
               f"{' '.join(spec.namespaces())}" + (f", recording {spec.record}" if spec.record else "")
               + "; Ctrl-C to stop", flush=True)
-        return _wait(graph, spec, args.duration)
+        _wait(supervisor, monitor, spec, args.duration)
     except StopRequested:
-        return 0
+        pass
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         graph.stop()
+        if monitor is not None:
+            monitor.close()
+    if supervisor is None or not supervisor.died:
+        return 0
+    for line in supervisor.summary():
+        _say(line)
+    return 1
 
 
-def _wait(graph: Graph, spec: GraphSpec, duration: float) -> int:
-    """Until a stop signal, the duration, or a node process exiting on its own (reported, exit code 1)."""
-    watcher = _ClockWatcher() if spec.mode == "lockstep" and duration > 0 else None
+def _say(line: str) -> None:
+    print(f"prosthesis bringup: {line}", file=sys.stderr, flush=True)
+
+
+def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, duration: float) -> None:
+    """Until a stop signal, the duration (sim time in lockstep, wall time in realtime), a ``shutdown`` policy, or
+    no process left to run."""
     deadline = time.monotonic() + duration if spec.mode == "realtime" and duration > 0 else None
-    idle = threading.Event()
-    try:
-        while True:
-            failed = graph.failed()
-            if failed:
-                print(f"prosthesis bringup: node process(es) exited: {failed}", file=sys.stderr)
-                return 1
-            if watcher is not None:
-                if watcher.reached(duration):
-                    return 0
-            elif deadline is not None and time.monotonic() >= deadline:
-                return 0
-            else:
-                idle.wait(0.2)
-    finally:
-        if watcher is not None:
-            watcher.close()
+    while supervisor.poll():
+        if spec.mode == "lockstep" and duration > 0 and monitor.now >= duration - 1e-9:
+            return
+        if deadline is not None and time.monotonic() >= deadline:
+            return
+        monitor.spin_once(0.05)
 
 
-class _ClockWatcher:
-    """Follows /clock so ``--duration`` ends the bring-up when simulation time reaches it."""
+class _GraphMonitor:
+    """The bring-up's own node: tells sim_clock of exits (``/lockstep/exited``), keeps every parameter change the
+    nodes accept (``/parameter_events``) for a respawn, and with ``follow_clock`` follows /clock (``--duration``;
+    1 kHz of callbacks otherwise spent for nothing)."""
 
-    def __init__(self) -> None:
+    def __init__(self, follow_clock: bool) -> None:
         import rclpy
+        from rcl_interfaces.msg import ParameterEvent
         from rclpy.context import Context
+        from rclpy.qos import qos_profile_parameter_events
         from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import String
 
-        from prosthesis_base.ros.lockstep import stamp_to_ns
+        from prosthesis_base.ros.lockstep import EXITED_TOPIC
         from prosthesis_base.ros.runtime import make_executor
+        from prosthesis_stack.nodes.sim_clock import EXIT_NOTICE_QOS
 
         self._context = Context()
         rclpy.init(context=self._context)
-        self._node = rclpy.create_node("bringup_clock_watcher", context=self._context)
+        self._node = rclpy.create_node("bringup_supervisor", context=self._context)
         self.now = 0.0
-        def on_clock(msg: Any) -> None:
-            self.now = stamp_to_ns(msg.clock) / 1e9
-
-        self._node.create_subscription(Clock, "/clock", on_clock, 10)
+        self._changes: dict[str, dict[str, Any]] = {}
+        self._string = String
+        self._exited = self._node.create_publisher(String, EXITED_TOPIC, EXIT_NOTICE_QOS)
+        if follow_clock:
+            self._node.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self._node.create_subscription(ParameterEvent, "/parameter_events", self._on_parameters,
+                                       qos_profile_parameter_events)
         self._executor = make_executor(self._context)
         self._executor.add_node(self._node)
 
-    def reached(self, end_time: float) -> bool:
-        self._executor.spin_once(timeout_sec=0.1)
-        return self.now >= end_time - 1e-9
+    def _on_clock(self, msg: Any) -> None:
+        from prosthesis_base.ros.lockstep import stamp_to_ns
+
+        self.now = stamp_to_ns(msg.clock) / 1e9
+
+    def _on_parameters(self, event: Any) -> None:
+        from rclpy.parameter import parameter_value_to_python
+
+        values = self._changes.setdefault(event.node, {})
+        for p in event.changed_parameters:
+            value = parameter_value_to_python(p.value)
+            values[p.name] = list(value) if not isinstance(value, (str, bytes, bool, int, float)) else value
+
+    def notify_exit(self, fqn: str) -> None:
+        self._exited.publish(self._string(data=fqn))
+
+    def changed(self, fqn: str) -> dict[str, Any]:
+        return dict(self._changes.get(fqn, {}))
+
+    def spin_once(self, timeout: float) -> None:
+        self._executor.spin_once(timeout_sec=timeout)
 
     def close(self) -> None:
         from rclpy.utilities import try_shutdown

@@ -18,7 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bringup": ("prosthesis_stack.cli.bringup", "start the finger node graph (lockstep or realtime)"),
     "record": ("prosthesis_stack.bags.record_cli", "record topics into a rosbag2 bag"),
     "replay": ("prosthesis_stack.bags.replay_cli", "replay a rosbag2 bag onto topics"),
-    "regress": ("prosthesis_stack.bags.regress", "replay a golden bag's inputs and compare outputs"),
+    "regress": ("prosthesis_stack.bags.regress.cli", "replay a golden bag's inputs and compare outputs"),
     "plot": ("prosthesis_stack.bags.plot", "plot a recorded run"),
     "bag": ("prosthesis_stack.bags.bag_cli", "bag tools: info, repair"),
     "simulate": ("prosthesis_stack.cli.simulate", "run a whole grasp in one process (the reference)"),
@@ -34,7 +34,11 @@ DESIGN_STUDIES: dict[str, tuple[str, str]] = {
     "brake": ("prosthesis_sim.design.brake", "brake friction torque: Table 2 and the correct ring area"),
     "holding": ("prosthesis_sim.design.holding", "largest object mass the brake holds through the transmission"),
     "angles": ("prosthesis_sim.design.angles", "dead zone against the initial angle between phalanges"),
-    "sweep": ("prosthesis_stack.design.sweep", "closing time vs maximum grip force over gear ratio and pulley radius"),
+    "pullout": ("prosthesis_sim.design.pullout", "pull-out torque-speed curve of each motor preset (dynamic model)"),
+    "sweep": ("prosthesis_stack.design.front", "speed-grip-energy Pareto front over gear, pulley, speed, current, "
+              "voltage"),
+    "energy": ("prosthesis_stack.design.energy", "energy and copper heat: holding on the brake vs on motor current"),
+    "sensor": ("prosthesis_stack.design.sensor", "forces the finger produces against the 1-150 N sensor claim"),
 }
 
 
@@ -79,9 +83,14 @@ def _add_module_arguments(parser: argparse.ArgumentParser, module: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``prosthesis`` console script: parse, import the subcommand's module, run it."""
     _default_to_loopback()
     words = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(words).parse_args(words)
+    if args.command == "design":  # plant-only studies cannot know the system's presets: hand them over
+        from prosthesis_stack import registry
+
+        args.presets = [str(path) for path in registry.preset_paths()]
     mod = importlib.import_module(args._module)
     result: int = mod.run(args)
     return result

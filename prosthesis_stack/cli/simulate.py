@@ -3,7 +3,8 @@
 Runs :func:`prosthesis_stack.reference.simulate` for a named scenario with the shipped params-files, extra
 ``--params-file``s and ``--set node.param=value`` overrides, prints the :func:`grasp_metrics` summary, writes a
 PNG of force/target, joint angles, motor angle, phase currents, brake torque and grasp state over time, and
-optionally the time series as CSV.
+optionally the time series as CSV. The hold on the brake is summarised too: re-squeezes (a creeping object
+relaxes under the brake), motor-on time and the motor's electrical energy per minute of hold.
 """
 
 from __future__ import annotations
@@ -12,35 +13,17 @@ import argparse
 import csv
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from prosthesis_base.errors import ProsthesisError
-from prosthesis_stack.metrics import grasp_metrics, summary_table
+from prosthesis_stack.bags.topics import GRASP_STATES
+from prosthesis_stack.metrics import grasp_metrics, hold_metrics, hold_summary, summary_table
+from prosthesis_stack.overrides import parse_overrides
 from prosthesis_stack.reference import COUPLINGS, SCENARIOS, Scenario, SimResult, simulate
 from prosthesis_stack.system import SystemConfig
-
-STATE_ORDER = ("OPEN", "CLOSING", "SQUEEZING", "HOLDING", "RELEASING", "FAULT")
-
-
-def parse_overrides(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``node.param=value`` strings -> ``{node: {param: value}}``; values are read as YAML (numbers, lists)."""
-    out: dict[str, dict[str, Any]] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        node, dot, name = key.strip().partition(".")
-        if not sep or not dot or not node or not name:
-            raise ValueError(f"--set {item!r}: expected node.param=value (e.g. grasp_controller.close_speed=20)")
-        try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"--set {item!r}: value is not valid YAML: {exc}") from exc
-        out.setdefault(node, {})[name] = value
-    return out
 
 
 def first_command(scenario: Scenario) -> tuple[float | None, float]:
@@ -99,9 +82,9 @@ def plot(path: Path, result: SimResult, title: str) -> None:
     ax2.set_ylabel("motor on", color="tab:red")
     ax2.legend(loc="upper right", fontsize=8)
     ax = axes[5]
-    codes = np.array([STATE_ORDER.index(s) if s in STATE_ORDER else -1 for s in result.states])
+    codes = np.array([GRASP_STATES.index(s) if s in GRASP_STATES else -1 for s in result.states])
     ax.step(t, codes, where="post", color="tab:purple")
-    ax.set_yticks(range(len(STATE_ORDER)), STATE_ORDER)
+    ax.set_yticks(range(len(GRASP_STATES)), GRASP_STATES)
     ax.set_ylabel("grasp state")
     ax.set_xlabel("time [s]")
     for a in axes:
@@ -156,6 +139,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"scenario {scenario.name} ({scenario.duration:g} s, coupling {args.coupling}, object {cfg.obj.name}): "
           f"{wall:.2f} s wall, {scenario.duration / wall:.2f}x real time")
     print(summary_table(m))
+    print(hold_summary(hold_metrics(result.time, result["contact_force"], result.states, m.target,
+                                    result["motor_enabled"], result["electrical_energy"])))
     title = f"{scenario.name}, {args.coupling}, object {cfg.obj.name}, final state {m.final_state}"
     plot(args.output, result, title)
     print(f"wrote {args.output}")

@@ -1,84 +1,130 @@
-"""``prosthesis design sweep``: closing time against maximum grip force over gear ratio and pulley radius.
+"""The quasi-static finger model of ``prosthesis design sweep``: closing time, grip and energy per grasp.
 
-A quasi-static model of the real drive train, vectorized over parameter sets (numpy), so 1,000 configurations
-run in milliseconds. For each configuration (gear ratio ``G``, pulley radius ``r_p``):
+A quasi-static model of the drive train, vectorised over design points (numpy). A design is a gear ratio ``G``,
+a pulley radius ``r_p``, a closing speed ``omega`` (the rotor speed while closing: the controller's
+``close_speed``; the driver's ``max_speed`` and the controller's ``max_command_lead`` are set to allow it), a
+chopper current limit ``I`` and a supply voltage ``V``. The grasp is the default scenario's: close on the default
+object, squeeze to ``grasp_force`` (20 N), lock the brake, switch the motor off. Every physical law is the plant's
+own function; this module only adds them up:
 
-- Travel to contact. The pose where the pad touches the default object is geometry-only (bisection on the pad
-  penetration along the coupled finger path); the drive rod then has travelled ``s_c = r_c (cos q1_0 − cos q1_c)``
-  plus its stretch under the closing load, and the motor ``theta_c = s_c · G / r_p``.
-- Closing load. Quasi-statically the rod must overcome the return springs (preload + stiffness) and the Coulomb
-  joint friction through the crank lever ``r_c sin q1``; its largest value on the path to contact, times
-  ``r_p / G``, is the load torque on the shaft. Add the motor's own Coulomb friction, detent amplitude, viscous
-  ``D·omega`` and the inertia torque ``J·max_acceleration``.
-- Usable speed: the highest ``omega ≤ min(close_speed, max_speed)`` (the controller's closing speed, clamped by the
-  step generator) at which ``margin · Km · I(omega)`` still exceeds that load, where ``I(omega)`` is
-  :func:`prosthesis_sim.models.stepper.voltage_limited_current` (the pull-out torque falling with speed);
-  found by bisection (the margin side falls and the load side rises with speed).
-- Closing time: the step generator's trapezoid (ramp at ``max_acceleration``) to ``theta_c`` at that speed, plus the
-  two macro steps of the signal chain (controller, then driver, each one step late).
-- Grip: a shaft torque ``fraction · Km · I_limit − T_coulomb − T_detent`` (``fraction`` = sin of the load angle:
-  0.7 = a safe margin for ``max_grip``, 1.0 = pull-out for ``pullout_grip``) through the transmission at the
-  contact pose ("dθ/dx_tip at the contact pose"), minus the return springs, by virtual work (the law of
-  :meth:`FingerKinematics.fingertip_force_from_shaft_torque`, along the contact normal), and with the pad sliding
-  on the object while it squeezes: friction ``mu·F`` on the tangential lever takes its share of the torque,
-  ``F = tau_q1 / (l_n + mu·l_t)`` (without it the force would be 15-50 % too high against simulate()).
-  Grip is motor-limited; the brake's static (frictionless) holding force through the same transmission is
-  reported beside it (``brake_hold_force``).
+- Travel to contact: the pose where the pad touches the object (geometry only,
+  :func:`prosthesis_sim.design.holding.contact_pose`); the rod end travels :meth:`FingerKinematics.rod_displacement`
+  plus its stretch under the closing load, the motor :meth:`FingerKinematics.motor_angle` of that.
+- Closing load: the rod force the return springs and the joints' Coulomb friction need on the way
+  (:meth:`FingerKinematics.spring_torque_reduced` over :meth:`FingerKinematics.rod_lever`), at its largest,
+  times ``r_p / G`` through the gear's forward efficiency (``/ gear_efficiency``), plus the rotor's inertia torque
+  ``J a`` at the driver's acceleration limit.
+- Speed-dependent torque: the phase current the supply can force at speed ``omega``,
+  :func:`voltage_limited_current` (the analytic pull-out limit; ``prosthesis design pullout`` checks it against
+  the dynamic model and finds it conservative above the corner speed), gives the torque
+  :func:`holding_torque` at the safe load angle (``sin = 0.7``), less the motor's friction at that speed
+  (:func:`prosthesis_sim.design.pullout.friction_torque`: viscous, the chopper's electrical damping and Coulomb)
+  and the detent amplitude. A design is feasible only if
+  that carries the closing load, and if the motor stops on the object without losing steps: after the pad
+  touches, the finger keeps pressing in for the detection delay (sensor lag and sample period, three macro steps
+  of signal chain) and while the step generator brakes at ``a``; at every speed on the way down the shaft torque
+  that contact force needs (:meth:`FingerKinematics.shaft_torque_from_fingertip_force`, the grasp stiffness
+  below) must stay within the safe torque at that speed plus the rotor's own inertia torque. Otherwise the motor
+  loses steps while closing or on the stop (the controller FAULTs); ``stop_force`` is the force the stop builds.
+- Closing time: the step generator's ramp at ``max_acceleration`` up to ``omega`` and cruise to the contact
+  angle, plus two macro steps of signal chain.
+- Grip: the standstill torque (current limit, or ``V / R`` if lower) at the safe load angle (``max_grip``), at
+  pull-out (``pullout_grip``), or the torque still available at the closing speed (``grip_at_speed``), less
+  Coulomb friction and detent, times the gear's forward efficiency, carried to the fingertip along the contact
+  normal by virtual work (:meth:`FingerKinematics.fingertip_force_from_shaft_torque`, return springs included),
+  with the pad sliding on the object while it squeezes: friction ``mu F`` on the tangential lever takes its share,
+  ``F l_n / (l_n + mu l_t)`` (without it the force is 15-50 % too high against simulate()). The statics are those
+  of the pose where the pad first touches: a soft pad pressed in by the grip turns the finger further and lengthens
+  the lever, so the dynamic reference grips up to ~15 % more at 100 N (conservative). The spring brake's static
+  holding torque through the same transmission, the load reaching it through the back-driven gear
+  (``/ gear_backdrive_efficiency``; gear and rod strength: ``prosthesis design holding``), gives
+  ``brake_hold_force`` and the hook-grip ``holding_mass = F / g``.
+- Squeeze: the grasp's stiffness seen from the motor (the object's secant stiffness at the grasp force through
+  :meth:`FingerKinematics.motor_per_tip`, in series with the drive rod stretched by the rod force
+  :meth:`FingerKinematics.shaft_torque_from_fingertip_force` implies) sets how fast the controller's force law
+  (gain ``g``, rate cap ``squeeze_speed_max``) builds the grasp force: rate-capped until ``g (F* - F) / k``
+  falls below the cap, then first-order with rate ``g`` down to ``force_tolerance``; then ``settle_time`` and
+  ``brake_engage_wait`` before the motor is switched off.
+- Energy per grasp, command to motor off: copper heat ``R I^2`` (sine/cosine micro-stepping keeps
+  ``i_a^2 + i_b^2 = I^2``) at the closing current while closing and at the standstill current while squeezing,
+  plus viscous ``D int omega^2 dt``, Coulomb friction times the motor travel, the work into the return springs and
+  joint friction on the way, and the squeeze work ``int tau dtheta``.
 
-The controller's software limits (``max_grip_force``, ``max_motor_angle``) are not applied: they are set per
-design. In this model closing time and grip depend on ``(G, r_p)`` only through ``G / r_p`` as long as the speed
-limit is the commanded one, so the Pareto front is the whole trade-off curve of that ratio.
-
-:func:`sweep_vectorized` and :func:`sweep_loop` compute the same numbers: the second with a plain Python loop,
-one honest scalar computation per configuration on the core's own scalar functions (FingerKinematics,
-``penetration``, ``voltage_limited_current``); the benchmark compares their speed.
+:func:`sweep_vectorized` evaluates the model functions once per distinct value (the transmission's statics at a
+fixed pose are affine in the shaft torque and scale with ``G / r_p``, the currents depend on ``(omega, I, V)``
+only) and combines them on arrays; :func:`sweep_loop` calls every model function for every design on that
+design's own parameter objects. Both share one copy of the arithmetic that combines them (:func:`_combine`);
+``test/test_design_sweep.py`` checks they agree, ``prosthesis bench`` compares their speed. The Pareto front, the
+answers and the CLI are in :mod:`prosthesis_stack.design.front`, the dynamic re-run in
+:mod:`prosthesis_stack.design.verify`.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import time
-from collections.abc import Sequence
-from dataclasses import dataclass
-from pathlib import Path
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from prosthesis_base.params import replace
-from prosthesis_sim.models.contact import penetration
-from prosthesis_sim.models.kinematics import FingerKinematics, FingerParams
-from prosthesis_sim.models.stepper import voltage_limited_current
+from prosthesis_sim.design.holding import G_ACC, contact_pose
+from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque
+from prosthesis_sim.models.driver import DriverParams
+from prosthesis_sim.models.kinematics import FingerKinematics
+from prosthesis_sim.models.stepper import holding_torque, voltage_limited_current
+from prosthesis_stack.reference import Scenario
 from prosthesis_stack.system import SystemConfig
 
 FloatArray = npt.NDArray[np.float64]
-BoolArray = npt.NDArray[np.bool_]
 
-SAFE_FRACTION = 0.7  #: sin(load angle) used for the max grip (pull-out = 1)
-SPEED_MARGIN = 0.5  #: fraction of the pull-out torque the closing load may use
-BISECT_ITERATIONS = 60
+SAFE_FRACTION = 0.7  #: sin(load angle) the design may use (pull-out = 1)
+SAFE_LOAD_ANGLE = -math.asin(SAFE_FRACTION)  #: electrical load angle of the safe torque (rotor lagging) [rad]
 PATH_SAMPLES = 101  #: poses on the closing path where the load is evaluated
 SIGNAL_CHAIN_STEPS = 2  #: controller and driver each act one macro step late
+DEFAULT_GRASP_FORCE = Scenario().commands[0][1]  #: the default scenario's grasp force [N]
+#: speeds, as fractions of the closing speed, where the stop on contact is checked: closing speed first, rest last
+BRAKING_FRACTIONS = tuple(float(f) for f in np.linspace(1.0, 0.0, 9))
+DESIGN_FIELDS = ("gear_ratio", "pulley_radius", "close_speed", "current_limit", "supply_voltage")
 
 
 @dataclass(frozen=True)
-class SweepResult:
-    """One entry per configuration (SI units)."""
+class Designs:
+    """Design points, one per element of five equally long arrays (SI units)."""
 
     gear_ratio: FloatArray
     pulley_radius: FloatArray
-    travel_to_contact: FloatArray  #: motor angle from open to contact [rad]
-    closing_speed: FloatArray  #: usable rotor speed while closing [rad/s]
-    closing_time: FloatArray  #: command to contact [s] (inf if the motor cannot move the finger)
-    max_grip: FloatArray  #: fingertip force at the safe load angle [N]
-    pullout_grip: FloatArray  #: fingertip force at pull-out (load angle pi/2) [N]
-    contact_q1: FloatArray  #: MCP angle where the pad touches the object [rad]
-    brake_hold_force: FloatArray  #: fingertip force the engaged brake holds at the contact pose [N]
+    close_speed: FloatArray  #: rotor speed while closing [rad/s]
+    current_limit: FloatArray  #: chopper phase current [A]
+    supply_voltage: FloatArray  #: [V]
+
+    @classmethod
+    def of(cls, cfg: SystemConfig, **values: Any) -> Designs:
+        """Designs from broadcast arrays, one per :data:`DESIGN_FIELDS` name; a missing name is the config's."""
+        unknown = set(values) - set(DESIGN_FIELDS)
+        if unknown:
+            raise ValueError(f"unknown design variable(s): {', '.join(sorted(unknown))}")
+        defaults = default_design(cfg)
+        arrays = np.broadcast_arrays(*(np.asarray(values.get(n, defaults[n]), dtype=float) for n in DESIGN_FIELDS))
+        return cls(*(np.ravel(a).astype(float) for a in arrays))
+
+    @classmethod
+    def grid(cls, *axes: Sequence[float] | FloatArray) -> Designs:
+        """Every combination of five axes, in the order of :data:`DESIGN_FIELDS`."""
+        mesh = np.meshgrid(*(np.asarray(a, dtype=float) for a in axes), indexing="ij")
+        return cls(*(m.ravel() for m in mesh))
 
     def __len__(self) -> int:
         return int(self.gear_ratio.size)
+
+    def take(self, index: Any) -> Designs:
+        """The designs at ``index`` (integer array, slice or boolean mask)."""
+        return Designs(*(np.atleast_1d(getattr(self, n)[index]) for n in DESIGN_FIELDS))
+
+    def row(self, i: int) -> dict[str, float]:
+        return {n: float(getattr(self, n)[i]) for n in DESIGN_FIELDS}
 
     @property
     def ratio(self) -> FloatArray:
@@ -87,456 +133,312 @@ class SweepResult:
         return out
 
 
-@dataclass(frozen=True)
-class _Geometry:
-    """The finger geometry both models share (independent of G and r_p)."""
-
-    lengths: FloatArray
-    q0: FloatArray
-    coupling: FloatArray
-    cum_coupling: FloatArray  #: sum_{j<=a} c_j: d phi_a / d q1
-    crank: float
-    q1_rest: float
-    q1_max: float
-    spring_k: FloatArray
-    spring_pre: FloatArray
-    coulomb_q1: float  #: sum c_i * joint friction [N*m]
-    rod_stiffness: float
-    center: tuple[float, float]
-    reach: float  #: object radius + pad radius
-    contact_k: float
-    contact_n: float
-    friction: float  #: pad/object friction coefficient
-
-
-def _geometry(cfg: SystemConfig) -> _Geometry:
-    p, obj = cfg.finger, cfg.obj
-    c = np.asarray(p.coupling_ratios, dtype=float)
-    kin = FingerKinematics(p)
-    cx, cy, _ = obj.center
-    return _Geometry(
-        lengths=np.asarray(p.link_lengths, dtype=float),
-        q0=np.asarray(p.initial_angles, dtype=float),
-        coupling=c,
-        cum_coupling=np.cumsum(c),
-        crank=p.crank_radius,
-        q1_rest=float(kin.q0[0]),
-        q1_max=kin.q1_max,
-        spring_k=np.asarray(p.return_spring_stiffness, dtype=float),
-        spring_pre=np.asarray(p.return_spring_preload, dtype=float),
-        coulomb_q1=float(np.dot(c, p.joint_friction)),
-        rod_stiffness=p.rod_stiffness,
-        center=(cx, cy),
-        reach=obj.radius + p.pad_radius,
-        contact_k=obj.contact_stiffness,
-        contact_n=obj.contact_exponent,
-        friction=obj.friction_coefficient,
-    )
-
-
-# --------------------------------------------------------------------------------------------------
-# Vectorized model
-# --------------------------------------------------------------------------------------------------
-
-
-def _tip_state(g: _Geometry, q1: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Penetration depth, normal lever ``-n · dtip/dq1`` and tangent lever ``|t · dtip/dq1|`` [m/rad]
-    (``n`` the unit contact normal from the object to the pad, ``t = e_z × n``)."""
-    q = g.q0[None, :] + g.coupling[None, :] * (q1[:, None] - g.q1_rest)
-    phi = np.cumsum(q, axis=1)
-    lc, ls = g.lengths * np.cos(phi), g.lengths * np.sin(phi)
-    x, y = lc.sum(axis=1), ls.sum(axis=1)
-    dx = -(g.cum_coupling * ls).sum(axis=1)
-    dy = (g.cum_coupling * lc).sum(axis=1)
-    ux, uy = x - g.center[0], y - g.center[1]
-    dist = np.hypot(ux, uy)
-    nx, ny = ux / dist, uy / dist
-    return g.reach - dist, -(nx * dx + ny * dy), np.abs(nx * dy - ny * dx)
-
-
-def _spring_q1(g: _Geometry, q1: FloatArray) -> FloatArray:
-    dq = q1 - g.q1_rest
-    out: FloatArray = -(g.coupling[None, :] * (g.spring_k[None, :] * g.coupling[None, :] * dq[:, None]
-                                               + g.spring_pre[None, :])).sum(axis=1)
-    return out
-
-
-def _contact_q1(g: _Geometry) -> float:
-    lo, hi = np.array([g.q1_rest]), np.array([g.q1_max])
-    for _ in range(BISECT_ITERATIONS):
-        mid = 0.5 * (lo + hi)
-        inside = _tip_state(g, mid)[0] > 0.0
-        hi = np.where(inside, mid, hi)
-        lo = np.where(inside, lo, mid)
-    return float(0.5 * (lo + hi)[0])
-
-
-def _closing_rod_force(g: _Geometry, q1c: float) -> tuple[float, float]:
-    """Largest rod force on the path to contact, and the rod force at contact [N]."""
-    qs = np.linspace(g.q1_rest, q1c, PATH_SAMPLES)
-    lever = g.crank * np.sin(qs)
-    with np.errstate(divide="ignore"):
-        force = (-_spring_q1(g, qs) + g.coulomb_q1) / lever
-    return float(np.max(force)), float(force[-1])
-
-
-def _current_vec(cfg: SystemConfig, omega: FloatArray) -> FloatArray:
-    """numpy form of :func:`voltage_limited_current`."""
-    m, d = cfg.motor, cfg.driver
-    w = np.abs(omega)
-    r, x, e, v = m.phase_resistance, m.rotor_teeth * w * m.phase_inductance, m.torque_constant * w, d.supply_voltage
-    a = r * r + x * x
-    disc = np.maximum(r * r * e * e - a * (e * e - v * v), 0.0)
-    i = (-r * e + np.sqrt(disc)) / a
-    out: FloatArray = np.where(e >= v, 0.0, np.minimum(i, d.current_limit))
-    return out
-
-
-def _static_losses(cfg: SystemConfig) -> float:
-    return cfg.motor.coulomb_friction + cfg.motor.detent_torque
-
-
-def _travel_time(theta: FloatArray, v: FloatArray, a: float) -> FloatArray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cruise = theta / v + v / (2.0 * a)
-        ramp = np.sqrt(2.0 * theta / a)
-        out: FloatArray = np.where(v <= 0.0, np.inf, np.where(theta >= v * v / (2.0 * a), cruise, ramp))
-    return out
-
-
-def _pairs(gears: Any, pulleys: Any) -> tuple[FloatArray, FloatArray]:
-    g = np.asarray(gears, dtype=float)
-    p = np.asarray(pulleys, dtype=float)
-    if g.ndim == 1 and p.ndim == 1 and g.size != p.size and g.size > 1 and p.size > 1:
-        g, p = np.meshgrid(g, p, indexing="ij")
-    gb, pb = np.broadcast_arrays(g, p)
-    return gb.ravel().astype(float), pb.ravel().astype(float)
-
-
-def config_grid(gears: Sequence[float] | FloatArray, pulleys: Sequence[float] | FloatArray
-                ) -> tuple[FloatArray, FloatArray]:
-    """Every (gear, pulley) combination as two flat arrays of one configuration per element."""
-    gg, pp = np.meshgrid(np.asarray(gears, dtype=float), np.asarray(pulleys, dtype=float), indexing="ij")
-    return gg.ravel(), pp.ravel()
-
-
-def sweep_vectorized(gears: Any, pulleys: Any, cfg: SystemConfig | None = None) -> SweepResult:
-    """The quasi-static model on numpy arrays, all configurations at once (see the module docstring).
-
-    ``gears``, ``pulleys``: broadcast together, one configuration per element; two 1-D arrays of different
-    lengths mean their full grid (as :func:`config_grid`).
-    """
-    cfg = cfg or SystemConfig.from_files()
-    G, rp = _pairs(gears, pulleys)
-    g = _geometry(cfg)
-    m, d = cfg.motor, cfg.driver
-    q1c = _contact_q1(g)
-    f_path, f_contact = _closing_rod_force(g, q1c)
-    s_c = g.crank * (math.cos(g.q1_rest) - math.cos(q1c)) + f_contact / g.rod_stiffness
-    ratio = G / rp
-    theta_c = s_c * ratio
-
-    base_load = f_path / ratio + _static_losses(cfg) + m.total_inertia * d.max_acceleration
-    v_cap = min(cfg.grasp.close_speed, d.max_speed)
-
-    def margin(w: FloatArray) -> FloatArray:
-        out: FloatArray = SPEED_MARGIN * m.torque_constant * _current_vec(cfg, w) - base_load - m.viscous_friction * w
-        return out
-
-    cap = np.full(G.shape, v_cap)
-    lo, hi = np.zeros(G.shape), cap.copy()
-    for _ in range(BISECT_ITERATIONS):
-        mid = 0.5 * (lo + hi)
-        ok = margin(mid) >= 0.0
-        lo = np.where(ok, mid, lo)
-        hi = np.where(ok, hi, mid)
-    speed = np.where(margin(cap) >= 0.0, cap, np.where(margin(np.zeros(G.shape)) >= 0.0, 0.5 * (lo + hi), 0.0))
-    closing = _travel_time(theta_c, speed, d.max_acceleration) + SIGNAL_CHAIN_STEPS * cfg.step
-
-    stat = _static_losses(cfg)
-    i_max = d.current_limit
-    _, l_n, l_t = _tip_state(g, np.array([q1c]))
-    spring = _spring_q1(g, np.array([q1c]))
-    q1_per_torque = ratio * g.crank * math.sin(q1c)  # q1 torque per shaft torque
-    sliding = l_n + g.friction * l_t
-
-    def grip(torque: float) -> FloatArray:
-        out: FloatArray = np.maximum((torque * q1_per_torque + spring) / sliding, 0.0)
-        return out
-
-    max_grip = grip(SAFE_FRACTION * m.torque_constant * i_max - stat)
-    pull = grip(m.torque_constant * i_max - stat)
-    brake = (cfg.brake.full_holding_torque * q1_per_torque + spring) / l_n
-    return SweepResult(G, rp, theta_c, speed, closing, max_grip, pull, np.full(G.shape, q1c), brake)
-
-
-# --------------------------------------------------------------------------------------------------
-# Scalar model (one configuration, plain Python on the core's scalar functions)
-# --------------------------------------------------------------------------------------------------
-
-
-def _bisect_bool(pred: Any, lo: float, hi: float) -> float:
-    """Last point where ``pred`` holds, with ``pred(lo)`` true and ``pred(hi)`` false (same steps as above)."""
-    for _ in range(BISECT_ITERATIONS):
-        mid = 0.5 * (lo + hi)
-        if pred(mid):
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+def default_design(cfg: SystemConfig) -> dict[str, float]:
+    """The shipped design: the configuration's gear, pulley, closing speed, current and supply."""
+    return {"gear_ratio": cfg.finger.gear_ratio, "pulley_radius": cfg.finger.pulley_radius,
+            "close_speed": cfg.grasp.close_speed, "current_limit": cfg.driver.current_limit,
+            "supply_voltage": cfg.driver.supply_voltage}
 
 
 @dataclass(frozen=True)
-class ConfigFigures:
-    """The figures of one configuration (same meaning as the :class:`SweepResult` fields)."""
+class SweepResult:
+    """The quasi-static figures of each design (SI units; closing_time inf and energy NaN where infeasible)."""
 
-    travel_to_contact: float
-    closing_speed: float
-    closing_time: float
-    max_grip: float
-    pullout_grip: float
-    contact_q1: float
-    brake_hold_force: float
+    designs: Designs
+    travel_to_contact: FloatArray  #: motor angle from open to contact [rad]
+    closing_current: FloatArray  #: phase current amplitude the supply forces at the closing speed [A]
+    closing_time: FloatArray  #: command to contact [s] (inf if the motor cannot carry the closing load)
+    max_grip: FloatArray  #: fingertip force at the safe load angle, at standstill [N]
+    pullout_grip: FloatArray  #: fingertip force at pull-out (load angle pi/2), at standstill [N]
+    grip_at_speed: FloatArray  #: fingertip force at the safe load angle at the closing speed [N]
+    stop_force: FloatArray  #: contact force the finger builds while the motor brakes from the closing speed [N]
+    brake_hold_force: FloatArray  #: fingertip force the engaged brake holds at the contact pose [N]
+    holding_mass: FloatArray  #: hook-grip mass the brake holds, F / g [kg]
+    grasp_stiffness: FloatArray  #: grasp force per motor angle: object and drive rod in series [N/rad]
+    squeeze_time: FloatArray  #: contact to motor off, grasp force reached and the brake locked [s]
+    copper_heat: FloatArray  #: copper loss per grasp, command to motor off [J]
+    energy: FloatArray  #: electrical energy per grasp, command to motor off [J]
+
+    def __len__(self) -> int:
+        return len(self.designs)
+
+    @property
+    def feasible(self) -> npt.NDArray[np.bool_]:
+        """Closes without losing steps and reaches the grasp force."""
+        out: npt.NDArray[np.bool_] = np.isfinite(self.closing_time) & np.isfinite(self.energy)
+        return out
 
 
-def sweep_point(gear_ratio: float, pulley_radius: float, cfg: SystemConfig) -> ConfigFigures:
-    """The quasi-static model for one configuration, computed with scalar code on :class:`FingerKinematics`."""
-    finger: FingerParams = replace(cfg.finger, gear_ratio=float(gear_ratio), pulley_radius=float(pulley_radius))
-    kin = FingerKinematics(finger)
+# --------------------------------------------------------------------------------------------------
+# What does not depend on the design
+# --------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GraspSetup:
+    """The grasp's geometry and loads, the same for every design (the finger, the object, the grasp force)."""
+
+    grasp_force: float  #: [N]
+    q1: float  #: MCP angle where the pad touches the object [rad]
+    normal: tuple[float, float, float]  #: contact normal, object to pad
+    slide: float  #: l_n / (l_n + mu l_t): the share of the virtual-work force left with the pad sliding
+    rod_force_path: float  #: largest rod force on the way to contact [N]
+    rod_travel: float  #: rod-end travel from open to contact, stretch included [m]
+    finger_work: float  #: work into the return springs and the joint friction on the way [J]
+    contact_stiffness: float  #: the object's secant stiffness at the grasp force [N/m]
+
+
+def _coulomb_reduced(kin: FingerKinematics, cfg: SystemConfig, q1: float) -> float:
+    """The joints' Coulomb friction reduced to q1 at ``q1``: sum of dq_i/dq1 * mu_i (the coupling varies with q1)."""
+    return float(np.dot(kin.pose(q1)[1], cfg.finger.joint_friction))
+
+
+def grasp_setup(cfg: SystemConfig, grasp_force: float = DEFAULT_GRASP_FORCE) -> GraspSetup:
+    """The design-independent part of the model (module docstring)."""
+    kin = FingerKinematics(cfg.finger)
     obj = cfg.obj
-    m, d = cfg.motor, cfg.driver
-    pad = finger.pad_radius
-
-    def depth_normal(q1: float) -> tuple[float, tuple[float, float, float]]:
-        tip = kin.fingertip(q1)
-        return penetration(obj, (float(tip[0]), float(tip[1]), 0.0), pad)
-
-    q10 = float(kin.q0[0])
-    # the last pose still clear of the object
-    q1c = _bisect_bool(lambda q: depth_normal(q)[0] <= 0.0, q10, kin.q1_max)
-    coulomb = sum(c * mu for c, mu in zip(finger.coupling_ratios, finger.joint_friction, strict=True))
-
-    def rod_force(q1: float) -> float:
-        lever = kin.rod_lever(q1)
-        resist = -kin.spring_torque_reduced(q1) + coulomb
-        return resist / lever if lever > 0.0 else math.inf
-
-    f_path = -math.inf
-    for k in range(PATH_SAMPLES):
-        q = q10 + (q1c - q10) * k / (PATH_SAMPLES - 1)
-        f_path = max(f_path, rod_force(q))
-    f_contact = rod_force(q1c)
-    theta_c = kin.motor_angle(kin.rod_displacement(q1c) + f_contact / finger.rod_stiffness)
-
-    shaft_per_rod = kin.drive_per_motor  # tau_shaft = F_rod * r_p / G
-    load = f_path * shaft_per_rod + m.coulomb_friction + m.detent_torque + m.total_inertia * d.max_acceleration
-
-    def fits(w: float) -> bool:
-        torque = SPEED_MARGIN * m.torque_constant * voltage_limited_current(m, d, w)
-        return torque - load - m.viscous_friction * w >= 0.0
-
-    v_cap = min(cfg.grasp.close_speed, d.max_speed)
-    if fits(v_cap):
-        speed = v_cap
-    elif fits(0.0):
-        speed = _bisect_bool(fits, 0.0, v_cap)
-    else:
-        speed = 0.0
-    a = d.max_acceleration
-    if speed <= 0.0:
-        closing = math.inf
-    elif theta_c >= speed * speed / (2.0 * a):
-        closing = theta_c / speed + speed / (2.0 * a)
-    else:
-        closing = math.sqrt(2.0 * theta_c / a)
-    closing += SIGNAL_CHAIN_STEPS * cfg.step
-
-    normal = depth_normal(q1c)[1]
+    q1c, normal = contact_pose(kin, cfg)
     dp = kin.fingertip_velocity_per_q1(q1c)
     l_n = -float(normal[0] * dp[0] + normal[1] * dp[1])
     l_t = abs(float(normal[0] * dp[1] - normal[1] * dp[0]))
-    # frictionless virtual work gives F l_n = tau_q1; sliding friction mu F on the tangent lever takes its share
-    slide = l_n / (l_n + obj.friction_coefficient * l_t)
+    qs = np.linspace(float(kin.q0[0]), q1c, PATH_SAMPLES)
+    resist = np.array([_coulomb_reduced(kin, cfg, float(q)) - kin.spring_torque_reduced(float(q))
+                       for q in qs])  # q1 torque to move on [N*m]
+    levers = np.array([kin.rod_lever(float(q)) for q in qs])
+    with np.errstate(divide="ignore"):
+        rod_force = np.where(levers > 0.0, resist / levers, np.inf)
+    stretch = float(rod_force[-1]) / cfg.finger.rod_stiffness
+    depth = (grasp_force / obj.contact_stiffness) ** (1.0 / obj.contact_exponent)  # inverse of f = k x^n
+    return GraspSetup(grasp_force=grasp_force, q1=q1c, normal=normal,
+                      slide=l_n / (l_n + obj.friction_coefficient * l_t), rod_force_path=float(np.max(rod_force)),
+                      rod_travel=kin.rod_displacement(q1c) + stretch, finger_work=float(np.trapezoid(resist, qs)),
+                      contact_stiffness=grasp_force / depth)
 
-    def grip_at(torque: float) -> float:
-        return max(kin.fingertip_force_from_shaft_torque(torque, q1c, normal) * slide, 0.0)
 
-    stat = m.coulomb_friction + m.detent_torque
-    grip = grip_at(SAFE_FRACTION * m.torque_constant * d.current_limit - stat)
-    pull = grip_at(m.torque_constant * d.current_limit - stat)
-    brake = kin.fingertip_force_from_shaft_torque(cfg.brake.full_holding_torque, q1c, normal)
-    return ConfigFigures(theta_c, speed, closing, grip, pull, q1c, brake)
+# --------------------------------------------------------------------------------------------------
+# The model functions' values for each design, and the arithmetic that combines them
+# --------------------------------------------------------------------------------------------------
 
 
-def sweep_loop(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, progress: bool = False) -> SweepResult:
-    """The same sweep as :func:`sweep_vectorized`, one :func:`sweep_point` call per configuration."""
+@dataclass(frozen=True)
+class _Terms:
+    """What the plant's functions give for each design (arrays, or 0-d arrays for one design)."""
+
+    travel: FloatArray  #: motor angle to contact [rad]
+    drive_per_motor: FloatArray  #: r_p / G [m/rad]
+    currents: tuple[FloatArray, ...]  #: phase current at BRAKING_FRACTIONS of the closing speed [A]
+    frictions: tuple[FloatArray, ...]  #: motor friction torque at the same speeds [N*m]
+    torque_per_amp_safe: float  #: shaft torque per amp at the safe load angle [N*m/A]
+    grips: tuple[FloatArray, FloatArray, FloatArray]  #: fingertip forces of the three torques of :func:`_torques`
+    brake_hold_force: FloatArray  #: [N]
+    compliance: FloatArray  #: motor angle per newton of grasp force [rad/N]
+    squeeze_torques: tuple[FloatArray, FloatArray]  #: shaft torque holding zero and the grasp force [N*m]
+
+
+def _safe_torque(cfg: SystemConfig, per_amp_safe: float, current: Any, friction: Any) -> Any:
+    """Shaft torque left at the safe load angle with phase current ``current`` and motor friction ``friction``."""
+    return per_amp_safe * current - friction - cfg.motor.detent_torque
+
+
+def _torques(cfg: SystemConfig, per_amp_safe: float, per_amp_pull: float, currents: Sequence[Any],
+             frictions: Sequence[Any]) -> tuple[Any, Any, Any]:
+    """Shaft torques left for the grip: safe at standstill, pull-out at standstill, safe at the closing speed."""
+    return (_safe_torque(cfg, per_amp_safe, currents[-1], frictions[-1]),
+            _safe_torque(cfg, per_amp_pull, currents[-1], frictions[-1]),
+            _safe_torque(cfg, per_amp_safe, currents[0], frictions[0]))
+
+
+def _ramp_cruise(theta: FloatArray, speed: FloatArray, accel: float) -> tuple[FloatArray, FloatArray]:
+    """Time to travel ``theta`` from rest, ramping at ``accel`` up to ``speed`` and cruising [s], and the
+    integral of the speed squared over that move [rad^2/s]."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cruises = theta >= speed * speed / (2.0 * accel)
+        ramp = np.sqrt(2.0 * theta / accel)
+        t: FloatArray = np.where(cruises, theta / speed + speed / (2.0 * accel), ramp)
+        sq: FloatArray = np.where(cruises, speed * speed * t - 2.0 * speed ** 3 / (3.0 * accel),
+                                  accel * accel * ramp ** 3 / 3.0)
+    return t, sq
+
+
+def _squeeze_rise(cfg: SystemConfig, force: float, stiffness: FloatArray) -> FloatArray:
+    """Time the force law takes from the contact threshold to within ``force_tolerance`` of ``force`` [s]."""
+    g = cfg.grasp
+    uncapped = stiffness * g.squeeze_speed_max / g.squeeze_gain  # force error below which the rate is not capped
+    error = force - g.contact_threshold
+    knee = np.clip(uncapped, g.force_tolerance, error)
+    capped_time = (error - knee) / (stiffness * g.squeeze_speed_max)
+    out: FloatArray = capped_time + np.log(knee / g.force_tolerance) / g.squeeze_gain
+    return out
+
+
+def detection_delay(cfg: SystemConfig) -> float:
+    """From the pad touching to the step generator starting to brake [s]: the sensor's lag and sample period,
+    then sensor, controller and driver each one macro step late."""
+    return cfg.sensor.time_constant + 1.0 / cfg.sensor.rate + (SIGNAL_CHAIN_STEPS + 1) * cfg.step
+
+
+def _stops_on_contact(d: Designs, t: _Terms, cfg: SystemConfig, s: GraspSetup, stiffness: FloatArray
+                      ) -> tuple[npt.NDArray[np.bool_], FloatArray]:
+    """Whether the motor brakes from the closing speed on the object without losing steps, and the contact force
+    the stop builds [N]. While the step generator brakes at ``a`` the finger keeps pressing in; at each speed on
+    the way down the torque the contact force needs must stay within the safe torque at that speed, helped by
+    the rotor's own inertia ``J a``."""
+    m, accel = cfg.motor, cfg.driver.max_acceleration
+    w0 = d.close_speed
+    tau0, tau_g = t.squeeze_torques
+    ok = np.ones(w0.shape, dtype=bool)
+    force = np.zeros(w0.shape)
+    for frac, current, friction in zip(BRAKING_FRACTIONS, t.currents, t.frictions, strict=True):
+        force = cfg.grasp.contact_threshold + stiffness * (w0 * detection_delay(cfg)
+                                                           + (1.0 - frac * frac) * w0 * w0 / (2.0 * accel))
+        need = (tau0 + (tau_g - tau0) * force / s.grasp_force) / m.gear_efficiency  # affine in the tip force
+        ok &= need <= _safe_torque(cfg, t.torque_per_amp_safe, current, friction) + m.total_inertia * accel
+    return ok, force  # the last fraction is standstill: the force at the end of the stop
+
+
+def _combine(d: Designs, t: _Terms, cfg: SystemConfig, s: GraspSetup) -> SweepResult:
+    """The quasi-static figures from the model functions' values (module docstring); one copy for both paths."""
+    m, g = cfg.motor, cfg.grasp
+    accel = cfg.driver.max_acceleration
+    closing_current, standstill_current = t.currents[0], t.currents[-1]
+    safe_move = _safe_torque(cfg, t.torque_per_amp_safe, closing_current, t.frictions[0])
+    load = s.rod_force_path * t.drive_per_motor / m.gear_efficiency + m.total_inertia * accel
+    stiffness = 1.0 / t.compliance
+    stops, stop_force = _stops_on_contact(d, t, cfg, s, stiffness)
+    move, speed_squared = _ramp_cruise(t.travel, d.close_speed, accel)
+    closing = np.where((safe_move >= load) & stops, move + SIGNAL_CHAIN_STEPS * cfg.step, np.inf)
+    max_grip, pull, at_speed = (np.maximum(f * s.slide, 0.0) for f in t.grips)
+    grasps = np.isfinite(closing) & (max_grip >= s.grasp_force)
+    rise = np.where(grasps, _squeeze_rise(cfg, s.grasp_force, stiffness), np.nan)
+    squeeze = rise + g.settle_time + g.brake_engage_wait + (g.contact_confirm_samples + SIGNAL_CHAIN_STEPS) * cfg.step
+    squeeze_angle = s.grasp_force * t.compliance
+    with np.errstate(invalid="ignore"):  # inf closing time at zero current: infeasible anyway
+        copper = m.phase_resistance * (closing_current ** 2 * closing + standstill_current ** 2 * squeeze)
+    viscous = m.viscous_friction * (speed_squared + squeeze_angle ** 2 / rise)
+    coulomb = m.coulomb_friction * (t.travel + squeeze_angle)
+    squeeze_work = 0.5 * squeeze_angle * (t.squeeze_torques[0] + t.squeeze_torques[1]) / m.gear_efficiency
+    energy = copper + viscous + coulomb + s.finger_work + squeeze_work
+
+    def arr(x: Any) -> FloatArray:
+        return np.atleast_1d(np.asarray(x, dtype=float))
+
+    return SweepResult(d, arr(t.travel), arr(closing_current), arr(closing), arr(max_grip), arr(pull),
+                       arr(at_speed), arr(stop_force), arr(t.brake_hold_force), arr(t.brake_hold_force / G_ACC),
+                       arr(stiffness), arr(squeeze), arr(copper), arr(energy))
+
+
+def brake_held_torque(cfg: SystemConfig) -> float:
+    """The reflected load torque the engaged brake holds [N*m]: its holding torque over the back-driven gear's
+    efficiency (a self-locking gear, efficiency 0, holds any load)."""
+    return cfg.brake.full_holding_torque / max(cfg.motor.gear_backdrive_efficiency, 1e-300)
+
+
+def _grasp_terms(kin: FingerKinematics, cfg: SystemConfig, s: GraspSetup) -> tuple[float, float, float]:
+    """Motor angle per newton of grasp force [rad/N] (object and drive rod in series), and the shaft torque that
+    holds zero and the grasp force [N*m] (pad sliding), for the transmission of ``kin``."""
+    rod_per_newton = kin.shaft_torque_from_fingertip_force(1.0 / s.slide, s.q1, s.normal,
+                                                           include_return_spring=False) / kin.drive_per_motor
+    compliance = (kin.motor_per_tip(s.q1, tuple(-c for c in s.normal)) / s.contact_stiffness
+                  + kin.motor_angle(rod_per_newton / cfg.finger.rod_stiffness))
+    return (compliance, kin.shaft_torque_from_fingertip_force(0.0, s.q1, s.normal),
+            kin.shaft_torque_from_fingertip_force(s.grasp_force / s.slide, s.q1, s.normal))
+
+
+# --------------------------------------------------------------------------------------------------
+# Vectorised: each model function once per distinct value
+# --------------------------------------------------------------------------------------------------
+
+
+def _tabulate(fn: Callable[..., float], *columns: FloatArray) -> FloatArray:
+    """``fn`` of each row of ``columns``, evaluated once per distinct row."""
+    key = np.zeros(columns[0].shape, dtype=np.int64)
+    for col in columns:  # one integer code per distinct row (1-D uniques are much faster than rows')
+        values, codes = np.unique(col, return_inverse=True)
+        key = key * values.size + codes.ravel()
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    table = np.array([fn(*(float(c[i]) for c in columns)) for i in first], dtype=float)
+    out: FloatArray = table[inverse.ravel()]
+    return out
+
+
+def sweep_vectorized(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, *, setup: GraspSetup | None = None,
+                     **design: Any) -> SweepResult:
+    """:func:`evaluate` on broadcast arrays: gears, pulleys and the keywords ``close_speed``, ``current_limit``,
+    ``supply_voltage`` (missing ones are the configuration's)."""
     cfg = cfg or SystemConfig.from_files()
-    G, rp = _pairs(gears, pulleys)
-    pairs: Any = zip(G.tolist(), rp.tolist(), strict=True)
-    if progress:
-        from tqdm import tqdm
-
-        pairs = tqdm(list(pairs), desc="sweep (loop)", unit="config")
-    rows = [sweep_point(gi, pi, cfg) for gi, pi in pairs]
-
-    def col(name: str) -> FloatArray:
-        return np.array([getattr(r, name) for r in rows], dtype=float)
-
-    return SweepResult(G, rp, col("travel_to_contact"), col("closing_speed"), col("closing_time"),
-                       col("max_grip"), col("pullout_grip"), col("contact_q1"), col("brake_hold_force"))
+    return evaluate(Designs.of(cfg, gear_ratio=gears, pulley_radius=pulleys, **design), cfg, setup)
 
 
-def sweep_chunked(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, chunk: int = 250,
-                  progress: bool = True) -> SweepResult:
-    """:func:`sweep_vectorized` over chunks of configurations, with a tqdm progress bar."""
+def evaluate(d: Designs, cfg: SystemConfig, setup: GraspSetup | None = None) -> SweepResult:
+    """The quasi-static model on numpy arrays, each model function once per distinct value (module docstring)."""
+    s = setup or grasp_setup(cfg)
+    m = cfg.motor
+    kin = FingerKinematics(cfg.finger)
+    scale = d.ratio * kin.drive_per_motor  # shaft torque enters the statics as tau * G / r_p
+
+    drivers: dict[tuple[float, float], DriverParams] = {}
+
+    def current(i: float, v: float, w: float) -> float:
+        drv = drivers.get((i, v))
+        if drv is None:
+            drv = drivers[(i, v)] = replace(cfg.driver, current_limit=i, supply_voltage=v)
+        return voltage_limited_current(m, drv, w)
+
+    speeds = [frac * d.close_speed for frac in BRAKING_FRACTIONS]
+    currents = tuple(_tabulate(current, d.current_limit, d.supply_voltage, w) for w in speeds)
+    frictions = tuple(_tabulate(lambda x: friction_torque(m, cfg.driver, x), w) for w in speeds)
+    per_safe, per_pull = holding_torque(m, 1.0, SAFE_LOAD_ANGLE), holding_torque(m, 1.0, PULLOUT_LOAD_ANGLE)
+    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, currents, frictions)]
+    f0 = kin.fingertip_force_from_shaft_torque(0.0, s.q1, s.normal)
+    f1 = kin.fingertip_force_from_shaft_torque(1.0, s.q1, s.normal) - f0
+    compliance, tau0, tau_g = _grasp_terms(kin, cfg, s)  # compliance scales with G / r_p, torques with r_p / G
+    terms = _Terms(
+        travel=kin.motor_angle(s.rod_travel) * scale, drive_per_motor=kin.drive_per_motor / scale,
+        currents=currents, frictions=frictions, torque_per_amp_safe=per_safe,
+        grips=(f0 + f1 * torques[0] * scale, f0 + f1 * torques[1] * scale, f0 + f1 * torques[2] * scale),
+        brake_hold_force=f0 + f1 * brake_held_torque(cfg) * scale, compliance=compliance * scale,
+        squeeze_torques=(tau0 / scale, tau_g / scale))
+    return _combine(d, terms, cfg, s)
+
+
+# --------------------------------------------------------------------------------------------------
+# Loop: every model function for every design, on its own parameter objects
+# --------------------------------------------------------------------------------------------------
+
+
+def sweep_point(design: dict[str, float], cfg: SystemConfig, s: GraspSetup) -> SweepResult:
+    """The quasi-static model for one design, each model function called on that design's parameters."""
+    m = cfg.motor
+    kin = FingerKinematics(replace(cfg.finger, gear_ratio=design["gear_ratio"],
+                                   pulley_radius=design["pulley_radius"]))
+    drv = replace(cfg.driver, current_limit=design["current_limit"], supply_voltage=design["supply_voltage"])
+    speeds = [frac * design["close_speed"] for frac in BRAKING_FRACTIONS]
+    currents = [voltage_limited_current(m, drv, w) for w in speeds]
+    frictions = [friction_torque(m, drv, w) for w in speeds]
+    per_safe, per_pull = holding_torque(m, 1.0, SAFE_LOAD_ANGLE), holding_torque(m, 1.0, PULLOUT_LOAD_ANGLE)
+    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, currents, frictions)]
+
+    def tip(torque: float) -> float:
+        return kin.fingertip_force_from_shaft_torque(torque, s.q1, s.normal)
+
+    compliance, tau0, tau_g = _grasp_terms(kin, cfg, s)
+    a = np.asarray
+    terms = _Terms(
+        travel=a(kin.motor_angle(s.rod_travel)), drive_per_motor=a(kin.drive_per_motor),
+        currents=tuple(a(c) for c in currents), frictions=tuple(a(f) for f in frictions),
+        torque_per_amp_safe=per_safe,
+        grips=(a(tip(torques[0])), a(tip(torques[1])), a(tip(torques[2]))),
+        brake_hold_force=a(tip(brake_held_torque(cfg))), compliance=a(compliance),
+        squeeze_torques=(a(tau0), a(tau_g)))
+    return _combine(Designs.of(cfg, **design), terms, cfg, s)
+
+
+def sweep_loop(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, *, setup: GraspSetup | None = None,
+               **design: Any) -> SweepResult:
+    """The same sweep as :func:`sweep_vectorized`, one :func:`sweep_point` per design."""
     cfg = cfg or SystemConfig.from_files()
-    G, rp = _pairs(gears, pulleys)
-    starts = range(0, G.size, chunk)
-    if progress:
-        from tqdm import tqdm
-
-        bar: Any = tqdm(total=G.size, desc="sweep", unit="config")
-    parts = []
-    for s in starts:
-        parts.append(sweep_vectorized(G[s:s + chunk], rp[s:s + chunk], cfg))
-        if progress:
-            bar.update(min(chunk, G.size - s))
-    if progress:
-        bar.close()
-    names = list(SweepResult.__dataclass_fields__)
-    return SweepResult(*(np.concatenate([getattr(p, n) for p in parts]) for n in names))
-
-
-# --------------------------------------------------------------------------------------------------
-# Pareto front
-# --------------------------------------------------------------------------------------------------
-
-
-def pareto_front(closing_time: Any, grip: Any) -> npt.NDArray[np.intp]:
-    """Indices of the non-dominated points (lower closing time and higher grip are better), by closing time.
-
-    A point is dominated when another is at least as good in both and strictly better in one. NaN points are
-    never on the front.
-    """
-    t = np.asarray(closing_time, dtype=float)
-    f = np.asarray(grip, dtype=float)
-    valid = np.flatnonzero(~(np.isnan(t) | np.isnan(f)))
-    order = valid[np.lexsort((-f[valid], t[valid]))]  # closing time ascending, grip descending
-    front: list[int] = []
-    best = -math.inf  # best grip of all points with strictly smaller closing time
-    k = 0
-    while k < order.size:
-        j = k
-        while j < order.size and t[order[j]] == t[order[k]]:
-            j += 1
-        group = order[k:j]
-        g_max = f[group[0]]
-        if g_max > best:
-            front.extend(int(i) for i in group if f[i] == g_max)
-            best = g_max
-        k = j
-    return np.asarray(front, dtype=np.intp)
-
-
-# --------------------------------------------------------------------------------------------------
-# CLI
-# --------------------------------------------------------------------------------------------------
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("-o", "--output", type=Path, default=Path("runs/design_sweep.png"), help="PNG to write")
-    parser.add_argument("--gears", type=float, nargs=3, metavar=("MIN", "MAX", "N"), default=(10.0, 150.0, 40),
-                        help="gear ratios: linspace(MIN, MAX, N) (default 10 150 40)")
-    parser.add_argument("--pulleys", type=float, nargs=3, metavar=("MIN", "MAX", "N"), default=(0.003, 0.015, 25),
-                        help="pulley radii [m]: linspace(MIN, MAX, N) (default 0.003 0.015 25)")
-    parser.add_argument("--params-file", action="append", default=[], metavar="FILE",
-                        help="extra params-file (e.g. motor_pm48); repeatable")
-    parser.add_argument("--max-closing-time", type=float, default=0.8, help="acceptance: closing time [s]")
-    parser.add_argument("--min-grip", type=float, default=60.0, help="acceptance: max grip [N]")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _linspace(spec: Sequence[float]) -> FloatArray:
-    lo, hi, n = spec
-    if int(n) < 1 or int(n) != n:
-        raise ValueError(f"N = {n}: must be a positive whole number")
-    return np.linspace(float(lo), float(hi), int(n))
-
-
-def run(args: argparse.Namespace) -> int:
-    import sys
-
-    try:
-        gears, pulleys = _linspace(args.gears), _linspace(args.pulleys)
-        if np.any(gears <= 0) or np.any(pulleys <= 0):
-            raise ValueError("gear ratios and pulley radii must be positive")
-    except ValueError as exc:
-        print(f"prosthesis design sweep: {exc}", file=sys.stderr)
-        return 2
-    cfg = SystemConfig.from_files(args.params_file)
-    G, rp = config_grid(gears, pulleys)
-    t0 = time.perf_counter()
-    res = sweep_chunked(G, rp, cfg, progress=not args.no_progress)
-    elapsed = time.perf_counter() - t0
-    default = sweep_vectorized([cfg.finger.gear_ratio], [cfg.finger.pulley_radius], cfg)
-    front = pareto_front(res.closing_time, res.max_grip)
-    ok = (res.closing_time <= args.max_closing_time) & (res.max_grip >= args.min_grip)
-
-    print(f"quasi-static sweep: {len(res)} configurations in {elapsed * 1e3:.1f} ms; object {cfg.obj.name}, "
-          f"motor Km {cfg.motor.torque_constant:g} N*m/A at {cfg.driver.current_limit:g} A, "
-          f"closing speed cap {min(cfg.grasp.close_speed, cfg.driver.max_speed):g} rad/s")
-    header = (f"{'gear':>7} {'pulley mm':>9} {'G/r_p rad/m':>11} {'travel rad':>10} {'speed rad/s':>11} "
-              f"{'closing s':>9} {'max grip N':>10} {'pull-out N':>10} {'brake hold N':>12}")
-
-    def line(r: SweepResult, i: int) -> str:
-        return (f"{r.gear_ratio[i]:7.1f} {r.pulley_radius[i] * 1e3:9.2f} {r.ratio[i]:11.0f} "
-                f"{r.travel_to_contact[i]:10.2f} {r.closing_speed[i]:11.2f} {r.closing_time[i]:9.3f} "
-                f"{r.max_grip[i]:10.1f} {r.pullout_grip[i]:10.1f} {r.brake_hold_force[i]:12.0f}")
-
-    print(f"Pareto front ({front.size} of {len(res)} non-dominated; shown: up to 25, evenly spaced):")
-    print(header)
-    shown = front if front.size <= 25 else front[np.unique(np.linspace(0, front.size - 1, 25).round().astype(int))]
-    for i in shown:
-        print(line(res, int(i)))
-    print("default configuration:")
-    print(header)
-    print(line(default, 0))
-    if ok.any():
-        ratios = res.ratio[ok]
-        print(f"{int(ok.sum())} configurations meet closing <= {args.max_closing_time:g} s and grip >= "
-              f"{args.min_grip:g} N: G/r_p from {ratios.min():.0f} to {ratios.max():.0f} rad/m")
-    else:
-        print(f"no configuration meets closing <= {args.max_closing_time:g} s and grip >= {args.min_grip:g} N")
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    finite = np.isfinite(res.closing_time)
-    sc = ax.scatter(res.closing_time[finite], res.max_grip[finite], c=res.gear_ratio[finite], s=10, cmap="viridis",
-                    alpha=0.6, label="configurations")
-    fig.colorbar(sc, ax=ax, label="gear ratio")
-    ax.plot(res.closing_time[front], res.max_grip[front], "r-", lw=1.5, label=f"Pareto front ({front.size})")
-    ax.plot(default.closing_time, default.max_grip, "k*", ms=16,
-            label=f"default (G {cfg.finger.gear_ratio:g}, r_p {cfg.finger.pulley_radius * 1e3:g} mm)")
-    ax.axvline(args.max_closing_time, color="tab:red", ls=":", lw=1)
-    ax.axhline(args.min_grip, color="tab:red", ls=":", lw=1)
-    ax.fill_between([0, args.max_closing_time], args.min_grip, ax.get_ylim()[1] if finite.any() else 1,
-                    color="tab:green", alpha=0.08, label="acceptance region")
-    ax.text(0.02, 0.97, "quasi-static: both figures depend on G/r_p only,\nso every configuration lies on one curve",
-            transform=ax.transAxes, va="top", fontsize=8)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("closing time, command to contact [s]")
-    ax.set_ylabel(f"max grip force at load angle sin = {SAFE_FRACTION:g} [N]")
-    ax.set_title("Closing time vs max grip over gear ratio and pulley radius (quasi-static)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    args.output.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(args.output, dpi=120)
-    plt.close(fig)
-    print(f"wrote {args.output}")
-    return 0
+    d = Designs.of(cfg, gear_ratio=gears, pulley_radius=pulleys, **design)
+    s = setup or grasp_setup(cfg)
+    rows = [sweep_point(d.row(i), cfg, s) for i in range(len(d))]
+    names = [f.name for f in fields(SweepResult) if f.name != "designs"]
+    return SweepResult(d, *(np.concatenate([getattr(r, n) for r in rows]) for n in names))

@@ -1,6 +1,6 @@
 """bag_player: replay a rosbag2 bag onto its topics with the recorded timing (timing core: bags.player).
 
-Parameters (``prosthesis replay`` sets them from its flags):
+Parameters (:class:`~prosthesis_stack.bags.params.PlayerParams`; ``prosthesis replay`` sets them from its flags):
 
 - ``bag`` (string): bag directory.
 - ``rate`` (1.0): bag seconds per wall second; 2.0 plays twice as fast.
@@ -18,7 +18,8 @@ only if all were; depth at least 10). Messages are published as the recorded CDR
 
 Pause and resume: service ``~/pause`` (std_srvs/SetBool): ``data: true`` pauses, ``data: false`` resumes;
 while paused the bag time (and ``/clock``) stands still and resumes where it stopped.
-The node exits when the bag is done unless ``loop``.
+The bag plays in a thread of its own while the shared runtime spins the node; the process exits (code 0) when
+the bag is done unless ``loop``, or at SIGINT/SIGTERM, after printing a summary line.
 """
 
 from __future__ import annotations
@@ -29,26 +30,22 @@ import time
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-import rclpy
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import try_shutdown
-from rosbags.interfaces import ConnectionExtRosbag2, Qos, QosDurability, QosHistory, QosReliability
+from rosbags.interfaces import ConnectionExtRosbag2
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool
 
-from prosthesis_base.errors import ParameterError
-from prosthesis_base.ros.parameters import declare as declare_params
-from prosthesis_base.ros.runtime import default_to_loopback
+from prosthesis_base.params import specs
+from prosthesis_base.ros.guard import guarded, report_failure
+from prosthesis_base.ros.lockstep import ns_to_stamp
+from prosthesis_base.ros.parameters import declare
+from prosthesis_base.ros.runtime import request_stop, run_nodes
 from prosthesis_stack.bags.params import PlayerParams
-from prosthesis_stack.bags.player import PlaybackOptions, PlaybackStats, Player
+from prosthesis_stack.bags.player import PlaybackError, PlaybackOptions, PlaybackStats, Player
 from prosthesis_stack.bags.reader import BagError, RawMessage, open_bag
-from prosthesis_stack.nodes.bag_recorder import StopFlag, import_message_class, install_stop_handlers, spin_until
+from prosthesis_stack.nodes.bag_ros import import_message_class, publisher_qos
 
 
 def parse_remaps(remaps: Sequence[str]) -> dict[str, str]:
@@ -74,21 +71,9 @@ def check_topics_in_bag(named: set[str], in_bag: set[str]) -> None:
         raise BagError(msg)
 
 
-def publisher_qos(profiles: Sequence[Qos]) -> QoSProfile:
-    """The QoS to replay with, from the recorded offered profiles (contract default when none)."""
-    reliable = all(p.reliability != QosReliability.BEST_EFFORT for p in profiles)
-    transient = bool(profiles) and all(p.durability == QosDurability.TRANSIENT_LOCAL for p in profiles)
-    depth = max([10] + [p.depth for p in profiles if p.history == QosHistory.KEEP_LAST])
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
-    )
-
-
 class BagPlayer(Node):
-    """The player node; ``BagPlayer(bag="run1", rate=2.0)`` in-process, then :meth:`play` in one thread."""
+    """The player node; ``BagPlayer(bag="run1", rate=2.0)`` in-process, then :meth:`play` in one thread (or
+    :meth:`start`, which plays in a thread of its own and ends the process when done)."""
 
     def __init__(
         self,
@@ -103,7 +88,6 @@ class BagPlayer(Node):
         node_name: str = "bag_player",
         **kwargs: Any,
     ) -> None:
-        overrides: list[Parameter] = list(kwargs.pop("parameter_overrides", []) or [])
         given: dict[str, Any] = {
             "bag": bag,
             "rate": None if rate is None else float(rate),
@@ -113,48 +97,36 @@ class BagPlayer(Node):
             "loop": loop,
             "start_offset": None if start_offset is None else float(start_offset),
         }
-        overrides += [Parameter(name, value=value) for name, value in given.items() if value is not None]
+        overrides = [*(kwargs.pop("parameter_overrides", None) or ()),
+                     *(Parameter(name, value=value) for name, value in given.items() if value is not None)]
         super().__init__(node_name, parameter_overrides=overrides, **kwargs)
-
-        def declare(name: str, default: Any, description: str, dynamic: bool = False) -> Any:
-            desc = ParameterDescriptor(description=description, dynamic_typing=dynamic)
-            return self.declare_parameter(name, default, desc).value
-
-        self.bag_path = str(declare("bag", "", "bag directory to replay"))
-        numbers = declare_params(self, PlayerParams)
-        options = PlaybackOptions(rate=numbers.rate, start_offset=numbers.start_offset,
-                                  loop=bool(declare("loop", False, "start over at the end")))
-        self.publish_clock = bool(declare("publish_clock", False, "publish /clock from the bag timestamps"))
-        wanted = [str(t) for t in (declare("topics", [], "topics to replay (empty: all)", True) or [])]
-        remaps = parse_remaps([str(r) for r in (declare("remap", [], "from:=to topic remaps", True) or [])])
-        self.wait_for_subscribers = numbers.wait_for_subscribers
-        if not self.bag_path:
+        self.params = p = declare(self, PlayerParams, read_only=specs(PlayerParams))
+        if not p.bag:
             msg = "parameter bag is empty: give the bag directory to replay"
             raise BagError(msg)
-
-        with open_bag(self.bag_path) as reader:
+        self.bag_path = p.bag
+        remaps = parse_remaps(p.remap)
+        with open_bag(p.bag) as reader:
             conns = reader.connections
-        wanted_set = {"/" + t.lstrip("/") for t in wanted}
-        check_topics_in_bag(wanted_set | set(remaps), {c.topic for c in conns})
+        wanted = {"/" + t.lstrip("/") for t in p.topics}
+        check_topics_in_bag(wanted | set(remaps), {c.topic for c in conns})
         self._bag_publishers: dict[str, Publisher] = {}
         self.output_topics: dict[str, str] = {}
         for conn in conns:
-            if wanted_set and conn.topic not in wanted_set:
+            skip = (wanted and conn.topic not in wanted) or (p.publish_clock and conn.topic == "/clock")
+            if skip or conn.topic in self._bag_publishers:
                 continue
-            if self.publish_clock and conn.topic == "/clock":
-                continue
-            if conn.topic in self._bag_publishers:
-                continue
-            ext = conn.ext
-            profiles = ext.offered_qos_profiles if isinstance(ext, ConnectionExtRosbag2) else []
+            profiles = conn.ext.offered_qos_profiles if isinstance(conn.ext, ConnectionExtRosbag2) else []
             out_topic = remaps.get(conn.topic, conn.topic)
-            msg_class = import_message_class(conn.msgtype)
-            self._bag_publishers[conn.topic] = self.create_publisher(msg_class, out_topic, publisher_qos(profiles))
+            self._bag_publishers[conn.topic] = self.create_publisher(
+                import_message_class(conn.msgtype), out_topic, publisher_qos(profiles))
             self.output_topics[conn.topic] = out_topic
-        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10) if p.publish_clock else None
         self._last_clock = -1
+        options = PlaybackOptions(rate=p.rate, start_offset=p.start_offset, loop=p.loop)
         self.player: Player[RawMessage] = Player(self._source, self._emit, options)
-        self.create_service(SetBool, "~/pause", self._on_pause)
+        self._thread: threading.Thread | None = None
+        self.create_service(SetBool, "~/pause", guarded(self, self._on_pause))
 
     # -- playback ------------------------------------------------------------------------------------------
 
@@ -166,9 +138,7 @@ class BagPlayer(Node):
 
     def _emit(self, stamp_ns: int, raw: RawMessage) -> None:
         if self._clock_pub is not None and stamp_ns > self._last_clock:
-            clock = Clock()
-            clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
-            self._clock_pub.publish(clock)
+            self._clock_pub.publish(Clock(clock=ns_to_stamp(stamp_ns)))
             self._last_clock = stamp_ns
         self._bag_publishers[raw.topic].publish(raw.data)
 
@@ -191,59 +161,49 @@ class BagPlayer(Node):
     def stop(self) -> None:
         self.player.stop()
 
+    def start(self) -> None:
+        """Play in a thread of its own; when the bag is done (or cannot be read) the process stops."""
+        self._thread = threading.Thread(target=self._play_then_stop, name="bag_player", daemon=True)
+        self._thread.start()
 
-def _wait_for_subscribers(player: BagPlayer, flag: StopFlag) -> None:
-    """Poll (the executor runs in another thread) until every publisher is matched or the wait runs out."""
-    deadline = time.monotonic() + player.wait_for_subscribers
-    pause = threading.Event()
-    while time.monotonic() < deadline and not flag.stopped and not player.subscribers_ready():
-        pause.wait(0.02)
+    def _play_then_stop(self) -> None:
+        try:
+            self._wait_for_subscribers()
+            stats = self.play()
+            print(f"bag_player: published {stats.published} messages from {self.bag_path} "
+                  f"({stats.loops} pass{'es' if stats.loops != 1 else ''}, {stats.bag_s:.3f} s of bag in "
+                  f"{stats.wall_s:.3f} s, latest {stats.max_late_s * 1e3:.1f} ms late)", flush=True)
+        except (BagError, PlaybackError) as err:
+            report_failure(f"bag_player: error: {err}")
+        finally:
+            request_stop()
+
+    def _wait_for_subscribers(self) -> None:
+        """Until every publisher is matched, the wait runs out or playback is stopped (a 20 ms poll: DDS matches
+        in its own threads)."""
+        deadline = time.monotonic() + self.params.wait_for_subscribers
+        pause = threading.Event()
+        while time.monotonic() < deadline and not self.player.stopped and not self.subscribers_ready():
+            pause.wait(0.02)
+
+    def destroy_node(self) -> None:
+        """Stop playing (its summary line is printed), then destroy the node."""
+        self.player.stop()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        super().destroy_node()
 
 
-def run(args: Sequence[str] | None = None, **player_kwargs: Any) -> int:
-    """Init rclpy, replay, shut down: 0 when played to the end or stopped, 2 for an unreadable bag."""
-    flag = StopFlag()
-    default_to_loopback()
-    rclpy.init(args=list(args) if args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    player: BagPlayer | None = None
-    spinner: threading.Thread | None = None
-    try:
+def run(argv: Sequence[str] | None = None, **player_kwargs: Any) -> int:
+    """Replay until the bag is done or SIGINT/SIGTERM: 0, or 2 for an unreadable bag (``prosthesis replay``)."""
+
+    def build() -> list[Node]:
         player = BagPlayer(**player_kwargs)
-        bound = player
+        player.start()
+        return [player]
 
-        def on_signal(signum: int = 0, frame: object = None) -> None:
-            flag(signum, frame)
-            bound.stop()
-
-        install_stop_handlers(on_signal)
-        executor = SingleThreadedExecutor()
-        executor.add_node(player)
-        spinner = threading.Thread(target=spin_until, args=(executor, flag), daemon=True)
-        spinner.start()
-        _wait_for_subscribers(player, flag)
-        stats = player.play()
-        print(
-            f"bag_player: published {stats.published} messages from {player.bag_path} "
-            f"({stats.loops} pass{'es' if stats.loops != 1 else ''}, {stats.bag_s:.3f} s of bag in "
-            f"{stats.wall_s:.3f} s, latest {stats.max_late_s * 1e3:.1f} ms late)",
-            flush=True,
-        )
-        return 0
-    except ParameterError as err:
-        print(f"bag_player: {err}", file=sys.stderr)
-        return 2
-    except (BagError, ValueError, ImportError, AttributeError) as err:
-        print(f"bag_player: error: {err}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        flag()
-        if spinner is not None:
-            spinner.join(timeout=2.0)
-        if player is not None:
-            player.destroy_node()
-        try_shutdown()
+    return run_nodes("bag_player", build, argv, bad_config=(BagError, PlaybackError, ValueError, ImportError,
+                                                              AttributeError))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

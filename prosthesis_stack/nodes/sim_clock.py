@@ -1,8 +1,19 @@
 """``sim_clock``: publishes ``/clock`` in fixed macro steps and keeps the participants in lockstep.
 
 It advances to t_{k+1} once every live participant has reported ``/lockstep/done`` for t_k (see
-:mod:`prosthesis_base.ros.lockstep`). A participant silent for ``participant_timeout`` seconds of wall time is
-reported on ``/diagnostics`` (ERROR) and no longer waited for; it rejoins when it reports again.
+:mod:`prosthesis_base.ros.lockstep`). Dead is not slow: a participant is waited for however long it takes, unless
+it is known to be gone, within a second of wall time:
+
+- a supervisor that started its process says so on ``/lockstep/exited`` (std_msgs/String, the participant's FQN;
+  ``prosthesis bringup`` does, :mod:`prosthesis_stack.supervisor`). The participants in ``supervised`` are
+  judged by that alone: a stopped (SIGSTOP) or swapped-out process is slow, not dead;
+- any other participant that has been in the DDS graph and is no longer (a clean exit leaves it at once; a
+  killed process when the RMW's lease expires, about 20 s for Fast DDS) is gone too;
+- ``participant_timeout`` > 0 (default 0 = off) drops one silent that long, whatever the reason.
+
+A dropped participant is reported on ``/diagnostics`` (ERROR) and on the latched ``/lockstep/lost`` (every
+participant no longer waited for, comma-separated), where the others learn not to wait for its outputs; the
+clock steps on at once and takes it back when it reports again (a respawned process).
 ``real_time_factor`` > 0 paces the clock against the wall clock; 0 runs as fast as the participants allow.
 """
 
@@ -12,15 +23,19 @@ import time
 from typing import Any
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
+from std_msgs.msg import String
 
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.guard import guarded
 from prosthesis_base.ros.lockstep import (
     DONE_TOPIC,
+    EXITED_TOPIC,
     FINISHED_TOPIC,
     LATCHED_QOS,
+    LOST_TOPIC,
     NS_PER_S,
     SYNC_QOS,
     ns_to_stamp,
@@ -29,13 +44,18 @@ from prosthesis_base.ros.lockstep import (
 )
 from prosthesis_base.ros.parameters import LiveParameters, declare
 from prosthesis_base.ros.runtime import run_node
-from prosthesis_stack.node_params import ClockParams
+from prosthesis_base.shell_params import ClockParams
+
+# exit notices are kept for a sim_clock that matches the supervisor late (a node that dies during discovery)
+EXIT_NOTICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+GRAPH_CHECK_PERIOD = 0.2  # [s] wall: how often a blocked clock asks the DDS graph who is still there
 
 
 class SimClock(Node):
     def __init__(self, **node_options: Any) -> None:
         super().__init__("sim_clock", **node_options)
-        self.params = declare(self, ClockParams, read_only=("participants", "start_time"))
+        self.params = declare(self, ClockParams, read_only=("participants", "start_time", "supervised"))
         p = self.params
         self.t_ns = round(p.start_time * NS_PER_S)
         self._apply(p)
@@ -44,6 +64,9 @@ class SimClock(Node):
         self.expected = set(p.participants)
         self.waiting = set(self.expected)
         self.lost: set[str] = set()
+        self._dropped_at: dict[str, int] = {}  # the clock's time when each lost participant was dropped
+        self.seen: set[str] = set()  # participants seen in the DDS graph: leaving it is dying
+        self._graph_checked = 0.0
         self.started = not self.expected
         self.steps = 0
         self._published_wall = time.monotonic()
@@ -53,9 +76,12 @@ class SimClock(Node):
         self._finished_sent = False
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
         self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
+        self._lost_pub = self.create_publisher(String, LOST_TOPIC, LATCHED_QOS)
         self.create_subscription(TimeReference, DONE_TOPIC, guarded(self, self._on_done), SYNC_QOS)
+        self.create_subscription(String, EXITED_TOPIC, guarded(self, self._on_exited), EXIT_NOTICE_QOS)
         self.create_timer(0.02, guarded(self, self._on_wall_timer), clock=steady_clock())
-        self.diagnostics = diag.Diagnostics(self, self._report)
+        self.diagnostics = diag.Diagnostics(self, self._report, stamp=lambda: self.t_ns)  # sim time, as all
+        self._publish_lost()
         self._publish()
 
     def _apply(self, p: ClockParams) -> None:
@@ -70,9 +96,10 @@ class SimClock(Node):
 
     def _on_done(self, msg: TimeReference) -> None:
         source, t = msg.source, stamp_to_ns(msg.header.stamp)
-        if source in self.lost and t >= self.t_ns - self.step_ns:
+        if source in self.lost and t >= self._dropped_at[source]:  # alive again (a respawn, or a slow one)
             self.lost.discard(source)
             self.get_logger().warn(f"participant {source} is back")
+            self._publish_lost()
             self.diagnostics.publish()  # a monitor learns at once, not at the next periodic report
         if t == self.t_ns and source in self.waiting:
             self.waiting.discard(source)
@@ -108,26 +135,54 @@ class SimClock(Node):
 
     def _on_wall_timer(self) -> None:
         now = time.monotonic()
+        blocked = now - self._published_wall
+        if now - self._graph_checked > GRAPH_CHECK_PERIOD:
+            self._graph_checked = now
+            self._drop(self._left_graph(self.started and blocked > GRAPH_CHECK_PERIOD), "left the DDS graph")
         if not self.started:
             if now - self._wall_start > self.params.startup_timeout:
                 self._drop(sorted(self.waiting), "did not start")
-                self._advance()
             else:
                 self._publish()  # repeat t_0 until every participant has matched and answered
             return
         if self._held and not self.waiting:
             self._advance()
             return
-        if self.waiting and now - self._published_wall > self.params.participant_timeout:
+        timeout = self.params.participant_timeout
+        if self.waiting and timeout > 0.0 and blocked > timeout:
             self._drop(sorted(self.waiting), "stopped answering")
-            self._advance()
+
+    def _left_graph(self, blocked: bool) -> list[str]:
+        """Participants not under a supervisor that were in the DDS graph and are no longer (asked only of those
+        the clock is blocked on). Seen first: a node's name reaches the graph after its first messages may."""
+        judged = self.expected - set(self.params.supervised)
+        if not judged:
+            return []
+        present = {f"{ns.rstrip('/')}/{name}" for name, ns in self.get_node_names_and_namespaces()}
+        gone = (self.waiting & self.seen) - present if blocked else set()
+        self.seen |= judged & present
+        return sorted(gone)
+
+    def _on_exited(self, msg: String) -> None:
+        """A supervisor saw the participant's process exit: gone, step on without it now."""
+        if msg.data in self.expected and msg.data not in self.lost:
+            self._drop([msg.data], "exited (its supervisor says)")
 
     def _drop(self, names: list[str], why: str) -> None:
+        if not names:
+            return
         for name in names:
             self.get_logger().error(f"participant {name} {why}; continuing without it")
             self.lost.add(name)
-        self.waiting.clear()
+            self._dropped_at[name] = self.t_ns
+        self.waiting -= set(names)
+        self._publish_lost()
         self.diagnostics.publish()
+        if not self.waiting:
+            self._advance()
+
+    def _publish_lost(self) -> None:
+        self._lost_pub.publish(String(data=",".join(sorted(self.lost))))
 
     def _report(self) -> diag.Report:
         level = diag.ERROR if self.lost else diag.OK

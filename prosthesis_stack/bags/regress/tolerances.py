@@ -1,0 +1,109 @@
+"""The tolerance table: how each topic field of a golden bag is compared (rules, defaults, tolerance files)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from prosthesis_stack.bags.regress.errors import RegressError
+
+#: topic (relative to the namespace) -> field path -> rule
+DEFAULT_TOLERANCES: dict[str, dict[str, dict[str, Any]]] = {
+    "fingertip/wrench": {"wrench.force.z": {"abs": 0.5}},
+    "contact/wrench": {"wrench.force.z": {"abs": 0.5}},
+    "joint_states": {"position": {"abs": 0.01}},
+    "motor/joint_states": {"position": {"abs": 0.05}},
+    "motor/command": {"position": {"abs": 0.05}},
+    "motor/load": {"wrench.torque.z": {"abs": 0.05}},
+    "brake/state": {"wrench.torque.z": {"abs": 0.05}},
+    "grasp/state": {"data": {"sequence": True, "time": 0.005}},
+    "brake/command": {"data": {"sequence": True, "time": 0.005}},
+    "motor/enable": {"data": {"sequence": True, "time": 0.005}},
+}
+
+RULE_KEYS = {"abs", "rel", "exact", "sequence", "time", "ignore"}
+
+
+@dataclass(frozen=True)
+class Rule:
+    """How one field is compared."""
+
+    kind: str  # "abs" (abs + rel * |golden|), "exact", "sequence"
+    abs: float = 0.0
+    rel: float = 0.0
+    time: float = 0.0
+
+    def describe(self) -> str:
+        """The rule as the report prints it (``abs 0.5 + rel 0.01``)."""
+        if self.kind == "sequence":
+            return f"sequence, changes within {self.time * 1e3:g} ms"
+        if self.kind == "exact":
+            return "exact"
+        return f"abs {self.abs:g}" + (f" + rel {self.rel:g}" if self.rel else "")
+
+    def tolerance(self) -> float:
+        """The rule's headline number: the time window of a sequence rule, else ``abs``."""
+        return self.time if self.kind == "sequence" else self.abs
+
+
+def make_rule(where: str, spec: Mapping[str, Any]) -> Rule:
+    """A :class:`Rule` from a tolerance-file entry; RegressError names ``where`` and the bad key."""
+    unknown = set(spec) - RULE_KEYS
+    if unknown:
+        msg = f"{where}: unknown key(s) {', '.join(sorted(unknown))}; use {', '.join(sorted(RULE_KEYS))}"
+        raise RegressError(msg)
+
+    def number(key: str) -> float:
+        value = spec.get(key, 0.0)
+        if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0 or math.isinf(value):
+            msg = f"{where}: {key} = {value!r} must be a finite number >= 0"
+            raise RegressError(msg)
+        return float(value)
+
+    if spec.get("sequence"):
+        return Rule("sequence", time=number("time"))
+    if spec.get("exact"):
+        return Rule("exact")
+    if "abs" not in spec and "rel" not in spec:
+        msg = f"{where}: give abs and/or rel, exact: true or sequence: true"
+        raise RegressError(msg)
+    return Rule("abs", abs=number("abs"), rel=number("rel"))
+
+
+def load_tolerances(path: Path | str | None = None) -> dict[str, dict[str, Rule]]:
+    """The tolerance table: the defaults, merged with (or replaced by) the file at ``path``."""
+    table: dict[str, dict[str, Any]] = {t: dict(f) for t, f in DEFAULT_TOLERANCES.items()}
+    if path is not None:
+        try:
+            data = yaml.safe_load(Path(path).read_text())  # JSON is YAML
+        except (OSError, yaml.YAMLError) as err:
+            msg = f"cannot read tolerance file {path}: {' '.join(str(err).split())}"
+            raise RegressError(msg) from err
+        if not isinstance(data, dict) or not isinstance(data.get("topics", {}), dict):
+            msg = f"tolerance file {path}: expected a mapping with a 'topics' mapping (see prosthesis regress -h)"
+            raise RegressError(msg)
+        if data.get("replace_defaults"):
+            table = {}
+        for topic, fields in (data.get("topics") or {}).items():
+            if fields is None or (isinstance(fields, dict) and fields.get("ignore") is True):
+                table.pop(str(topic), None)
+                continue
+            if not isinstance(fields, dict):
+                msg = f"tolerance file {path}: topic {topic} must map fields to rules"
+                raise RegressError(msg)
+            entry = table.setdefault(str(topic), {})
+            for name, rule in fields.items():
+                if rule is None or (isinstance(rule, dict) and rule.get("ignore") is True):
+                    entry.pop(str(name), None)
+                elif isinstance(rule, dict):
+                    entry[str(name)] = rule
+                else:
+                    msg = f"tolerance file {path}: {topic} {name} must be a rule mapping such as {{abs: 0.5}}"
+                    raise RegressError(msg)
+    return {topic: {name: make_rule(f"{topic} {name}", spec) for name, spec in fields.items()}
+            for topic, fields in table.items() if fields}

@@ -1,0 +1,202 @@
+"""The design sweep (`prosthesis design sweep`): quasi-static model, Pareto front, dynamic check, CLI."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from prosthesis_base.params import replace
+from prosthesis_sim.design import holding, pullout
+from prosthesis_stack.cli.main import main
+from prosthesis_stack.design import front, sweep, verify
+from prosthesis_stack.metrics import grasp_metrics
+from prosthesis_stack.reference import Scenario, simulate
+from prosthesis_stack.system import SystemConfig
+
+
+@pytest.fixture(scope="module")
+def cfg() -> SystemConfig:
+    return SystemConfig.from_files()
+
+
+@pytest.fixture(scope="module")
+def setup(cfg: SystemConfig) -> sweep.GraspSetup:
+    return sweep.grasp_setup(cfg)
+
+
+def one(cfg: SystemConfig, setup: sweep.GraspSetup, **design: float) -> sweep.SweepResult:
+    d = {**sweep.default_design(cfg), **design}
+    return sweep.sweep_vectorized(d.pop("gear_ratio"), d.pop("pulley_radius"), cfg, setup=setup, **d)
+
+
+# --- the quasi-static model -------------------------------------------------------------------------
+
+
+def test_vectorised_sweep_equals_the_loop_over_designs(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    d = sweep.Designs.grid([15.0, 50.0, 200.0], [0.004, 0.008], [10.0, 60.0, 110.0, 140.0], [0.8, 1.5], [12.0, 24.0])
+    vec = sweep.evaluate(d, cfg, setup)
+    loop = sweep.sweep_loop(d.gear_ratio, d.pulley_radius, cfg, setup=setup, close_speed=d.close_speed,
+                            current_limit=d.current_limit, supply_voltage=d.supply_voltage)
+    assert 0 < int(vec.feasible.sum()) < len(d), "the grid must hold feasible and infeasible designs"
+    for name in (f for f in sweep.SweepResult.__dataclass_fields__ if f != "designs"):
+        np.testing.assert_allclose(getattr(vec, name), getattr(loop, name), rtol=1e-9, atol=1e-12,
+                                   err_msg=f"{name}: the per-value evaluation must be the per-design one")
+
+
+def test_transmission_enters_only_through_its_ratio(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    a = one(cfg, setup, gear_ratio=50.0, pulley_radius=0.006, close_speed=60.0)
+    b = one(cfg, setup, gear_ratio=25.0, pulley_radius=0.003, close_speed=60.0)
+    for name in ("closing_time", "max_grip", "energy", "holding_mass", "stop_force"):
+        assert getattr(a, name)[0] == pytest.approx(getattr(b, name)[0], rel=1e-12), (
+            f"{name}: gear and pulley only set the motor angle per metre of rod, G / r_p")
+
+
+def test_supply_voltage_sets_the_fastest_closing_speed_the_torque_curve_allows(
+        cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    speeds = np.linspace(5.0, 160.0, 156)
+    fastest = []
+    for volts in (12.0, 24.0, 48.0):
+        r = one(cfg, setup, close_speed=speeds, supply_voltage=volts)
+        ok = np.isfinite(r.closing_time)
+        assert ok[0] and not ok[-1], "slow closing is feasible, closing beyond the back-EMF limit is not"
+        fastest.append(float(speeds[ok].max()))
+        corner = pullout.corner_speed(cfg.motor, replace(cfg.driver, supply_voltage=volts))
+        assert speeds[ok].max() < volts / cfg.motor.torque_constant, "no torque left once the back-EMF is the supply"
+        if volts <= 24.0:
+            assert speeds[ok].max() > corner, "the current may fall a little below the limit before the motor fails"
+    assert fastest[0] < fastest[1] < fastest[2], "more supply voltage keeps the torque up to higher step rates"
+
+
+def test_grip_at_speed_falls_with_the_closing_speed(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    r = one(cfg, setup, close_speed=np.array([10.0, 40.0, 80.0, 100.0]))
+    assert np.all(np.diff(r.grip_at_speed) < 0.0), "viscous friction, then the voltage limit, eat the torque"
+    assert r.grip_at_speed[0] < r.max_grip[0], "at standstill the full torque is there"
+
+
+def test_copper_heat_is_r_i_squared_over_the_motor_on_time(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    r = one(cfg, setup, close_speed=np.array([20.0, 60.0]))  # both below the corner speed: full current
+    current = cfg.driver.current_limit
+    on_time = r.closing_time + r.squeeze_time
+    np.testing.assert_allclose(r.copper_heat, cfg.motor.phase_resistance * current ** 2 * on_time, rtol=1e-12)
+    viscous = cfg.motor.viscous_friction * r.designs.close_speed * r.travel_to_contact
+    assert np.all(r.energy > r.copper_heat + 0.8 * viscous), "the supply also pays for friction and the grasp's work"
+    mechanical = r.energy - r.copper_heat
+    assert r.copper_heat[1] < r.copper_heat[0] and mechanical[1] > mechanical[0], (
+        "closing faster heats the copper for less time but loses more to viscous friction")
+
+
+def test_holding_mass_is_the_holding_study_figure(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    r = one(cfg, setup)
+    brake_limit = next(limit.force for limit in holding.study(cfg).limits if limit.name == "brake")
+    assert r.holding_mass[0] == pytest.approx(brake_limit / holding.G_ACC, rel=1e-9), (
+        "the shipped brake through the shipped transmission (back-driven gear) at the contact pose")
+
+
+def test_a_light_fast_design_is_rejected_for_its_stop_on_contact(cfg: SystemConfig,
+                                                                 setup: sweep.GraspSetup) -> None:
+    fast = one(cfg, setup, gear_ratio=10.0, pulley_radius=0.003, close_speed=144.6, current_limit=1.8,
+               supply_voltage=48.0)
+    assert fast.grip_at_speed[0] > 0.0, "it can carry the closing load at speed"
+    assert math.isinf(fast.closing_time[0]), "but the contact force of its stop exceeds what it can push at speed"
+    assert fast.stop_force[0] > 2 * fast.grip_at_speed[0]
+
+
+# --- Pareto front -----------------------------------------------------------------------------------
+
+
+def brute_force_front(obj: np.ndarray) -> set[int]:
+    keep = set()
+    for i, p in enumerate(obj):
+        if np.isnan(p).any():
+            continue
+        others = obj[~np.isnan(obj).any(axis=1)]
+        if not front.dominates(others, p).any():
+            keep.add(i)
+    return keep
+
+
+objective_sets = arrays(np.float64, st.tuples(st.integers(1, 40), st.just(3)),
+                        elements=st.one_of(st.integers(0, 6).map(float), st.just(math.nan)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(objective_sets)
+def test_pareto_front_is_exactly_the_non_dominated_set(obj: np.ndarray) -> None:
+    found = front.pareto_front(obj)
+    assert len(set(found.tolist())) == found.size, "no duplicates"
+    assert set(found.tolist()) == brute_force_front(obj), "no point on the front is dominated, every other one is"
+
+
+def test_pareto_front_keeps_ties_and_skips_nan() -> None:
+    obj = np.array([[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [0.0, np.nan, 0.0], [2.0, 0.0, 1.0], [2.0, 1.0, 1.0]])
+    assert sorted(front.pareto_front(obj).tolist()) == [0, 1, 3]
+
+
+def test_sweep_front_is_more_than_one_curve(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
+    r = sweep.evaluate(front.GridSpec(gears=(10.0, 600.0, 12), speeds=(5.0, 1.0, 12)).designs(cfg), cfg, setup)
+    full = front.pareto_front(front.objectives(r))
+    d = r.designs.take(full)
+    assert min(np.unique(v).size for v in (d.close_speed, d.current_limit, d.supply_voltage)) >= 3, (
+        "the front is a surface over speed, current and voltage, not one curve of G / r_p: closing fast needs step "
+        "rates where the torque falls, grip needs current, and both cost energy")
+    assert front.dominators(r, sweep.evaluate(sweep.Designs.of(cfg), cfg, setup)).size > 0, (
+        "the shipped design is dominated: a faster, stronger, cheaper one exists on the grid")
+
+
+# --- the dynamic check ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("design", [
+    {},  # the shipped design
+    {"gear_ratio": 41.5, "pulley_radius": 0.003, "close_speed": 93.2},  # the fastest 70 N design at 1.5 A / 24 V
+], ids=["default", "fast_70N"])
+def test_dynamic_rerun_agrees_with_the_quasi_static_prediction(cfg: SystemConfig, setup: sweep.GraspSetup,
+                                                               design: dict[str, float]) -> None:
+    x = verify.rerun(cfg, {**sweep.default_design(cfg), **design}, setup)
+    p = x.predicted
+    assert x.grasp_state == "HOLDING", "the reference grasps and locks the brake with the design's settings"
+    assert x.closing_time == pytest.approx(p.closing_time[0], rel=0.03), "ramp and cruise of the step generator"
+    assert x.energy == pytest.approx(p.energy[0], rel=0.12), "copper heat, friction and work, command to motor off"
+    assert x.lost_steps and 0.97 <= x.peak_grip / p.pullout_grip[0] <= 1.25, (
+        "the model pulls out near the quasi-static pull-out grip; a little above, as the pad pressed in by the "
+        "grip turns the finger to a longer lever than at first touch")
+
+
+def test_design_rejected_for_its_stop_loses_steps_in_the_reference(cfg: SystemConfig) -> None:
+    design = {"gear_ratio": 10.0, "pulley_radius": 0.003, "close_speed": 144.6, "current_limit": 1.8,
+              "supply_voltage": 48.0}
+    start = verify.command_time(cfg)
+    r = simulate(SystemConfig.from_files((), verify.overrides(cfg, design, 20.0)),
+                 Scenario(start + 0.2, ((start, 20.0),), name="hard_stop"))
+    m = grasp_metrics(r.time, r["contact_force"], r.states, 20.0, start)
+    assert math.isfinite(m.closing_time) and "FAULT" in r.states, "it reaches the object, then faults"
+    first_loss = int(np.flatnonzero(r["lost_steps"] > 0)[0])
+    assert r.time[first_loss] > m.contact_onset, "the steps are lost on the stop, after contact"
+
+
+# --- CLI --------------------------------------------------------------------------------------------
+
+
+def test_sweep_cli_prints_the_front_and_the_answers(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "sweep.png"
+    argv = ["design", "sweep", "--gears", "20", "500", "8", "--pulleys", "0.003", "0.006", "--speeds", "10", "1", "8",
+            "--currents", "0.8", "1.0", "--voltages", "1.0", "2.0", "--verify", "-1", "-o", str(out)]
+    assert main(argv) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    text = capsys.readouterr().out
+    assert "512 designs" in text and "Pareto front" in text and "default design" in text
+    assert "nema17_17hs4401 at 24 V, <= 1.5 A" in text and "pm48 at 12 V, <= 0.6 A" in text
+    assert "the fastest design gripping >= 70 N" in text, "the 70 N answer is printed"
+    assert "max grip / closing time <=" in text, "with the bound from the torque-speed curve"
+    small = ["--gears", "20", "500", "4", "--pulleys", "0.006", "--speeds", "10", "1", "4", "--currents", "1.0",
+             "--voltages", "1.0", "--verify", "-1", "--answer-presets", "-o", str(out)]
+    assert main(["design", "sweep", "--params-file", "motor_pm48", *small]) == 0
+    assert "the default design is not on the front: it does not complete the grasp" in capsys.readouterr().out, (
+        "the paper-class motor at the shipped transmission grips less than the 20 N grasp")
+    assert main(["design", "sweep", "--gears", "10", "150", "0", "-o", str(out)]) == 2

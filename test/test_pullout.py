@@ -1,0 +1,90 @@
+"""Pull-out torque-speed curve (`prosthesis design pullout`): the dynamic stepper model against the analytic limits.
+
+A coarse grid (two speeds below the corner speed, two above, a 0.2 s load ramp) keeps this to about a second.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from pathlib import Path
+
+import pytest
+
+from prosthesis_sim.design import pullout
+from prosthesis_sim.models.stepper import stepper_preset, voltage_limited_current
+from prosthesis_stack.cli.main import main
+
+CORNER_FRACTIONS = (0.3, 0.7, 1.2, 1.45)
+RAMP_TIME = 0.2
+
+
+@pytest.fixture(scope="module", params=pullout.PRESETS)
+def curve(request: pytest.FixtureRequest) -> pullout.PulloutCurve:
+    motor, driver = stepper_preset(request.param)
+    corner = pullout.corner_speed(motor, driver)
+    return pullout.curve(request.param, ramp_time=RAMP_TIME, speeds=[f * corner for f in CORNER_FRACTIONS])
+
+
+def below(c: pullout.PulloutCurve) -> list[pullout.PulloutPoint]:
+    return [p for p in c.points if p.speed < c.corner_speed]
+
+
+def above(c: pullout.PulloutCurve) -> list[pullout.PulloutPoint]:
+    return [p for p in c.points if p.speed > c.corner_speed]
+
+
+def test_corner_speed_is_where_the_supply_stops_driving_the_current_limit() -> None:
+    for preset in pullout.PRESETS:
+        motor, driver = stepper_preset(preset)
+        corner = pullout.corner_speed(motor, driver)
+        assert voltage_limited_current(motor, driver, corner) == pytest.approx(driver.current_limit, rel=1e-9)
+        assert voltage_limited_current(motor, driver, 1.02 * corner) < driver.current_limit, (
+            "above the corner the back-EMF and the reactance use up the supply: less current")
+
+
+def test_below_the_corner_speed_the_motor_pulls_out_at_the_analytic_limit(curve: pullout.PulloutCurve) -> None:
+    m, d = curve.motor, curve.driver
+    tolerance = m.detent_torque + 0.02 * m.torque_constant * d.current_limit
+    for p in below(curve):
+        assert p.pullout_torque == pytest.approx(p.analytic_torque, abs=tolerance), (
+            f"{curve.preset} at {p.speed:.1f} rad/s: with the full current the model carries Km I - D w - T_c "
+            "up to the detent ripple the analytic limit leaves out")
+
+
+def test_above_the_corner_speed_the_dynamic_curve_lies_between_the_bounds(curve: pullout.PulloutCurve) -> None:
+    detent = curve.motor.detent_torque
+    for p in above(curve):
+        assert p.analytic_torque - detent <= p.pullout_torque <= p.upper_bound + detent, (
+            f"{curve.preset} at {p.speed:.1f} rad/s: {p.pullout_torque:.4f} N*m must lie between the in-phase "
+            f"single-phase limit {p.analytic_torque:.4f} and the square-wave lagging-current bound {p.upper_bound:.4f}")
+
+
+def test_pullout_torque_falls_with_step_rate_above_the_corner(curve: pullout.PulloutCurve) -> None:
+    points = [p for p in curve.points if p.speed >= 0.7 * curve.corner_speed]
+    for slow, fast in itertools.pairwise(points):
+        assert fast.pullout_torque < slow.pullout_torque, (
+            f"{curve.preset}: the chopper's voltage limit and the friction take more torque at higher step rates")
+
+
+def test_phase_current_at_pullout_is_the_limit_below_the_corner_and_at_least_the_analytic_one_above(
+        curve: pullout.PulloutCurve) -> None:
+    m, d = curve.motor, curve.driver
+    limit = d.current_limit
+    for p in below(curve):
+        lag = m.rotor_teeth * p.speed * d.current_loop_time_constant  # electrical frequency x current-loop lag
+        assert p.current_amplitude == pytest.approx(limit / math.hypot(1.0, lag), rel=0.01), (
+            "below the corner the chopper has the voltage for its current; only its first-order loop lags")
+    for p in above(curve):
+        assert p.analytic_current <= p.current_amplitude < limit, (
+            f"{curve.preset} at {p.speed:.1f} rad/s: the supply drives less than the limit, but at least what the "
+            "single-phase formula allows with the current in phase with the back-EMF")
+
+
+def test_pullout_cli_prints_the_curves_and_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "pullout.png"
+    assert main(["design", "pullout", "--presets", "pm48", "--points", "3", "--ramp-time", "0.1", "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    text = capsys.readouterr().out
+    assert "pm48" in text and "corner speed" in text and "below the corner speed" in text
+    assert main(["design", "pullout", "--points", "1", "-o", str(out)]) == 2

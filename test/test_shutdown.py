@@ -1,0 +1,73 @@
+"""Clean shutdown under `prosthesis bringup` (issue 10.4): a terminal's Ctrl-C (SIGINT to the whole process group),
+SIGTERM to the bring-up, or a signal to one node ends each process it reaches with exit code 0, no traceback, no
+abort (it used to be "terminate called after throwing an instance of 'pybind11::error_already_set' ...
+KeyboardInterrupt ... Fatal Python error: Aborted", now and then: so the Ctrl-C is tried three times). The same
+under ``ros2 launch`` is in test_ros2cli.py."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import alive, child_pids, stop_process, wait_for
+from rclpy.context import Context
+from rclpy.node import Node
+
+from prosthesis_stack.graph import Graph, GraphSpec
+
+pytestmark = pytest.mark.graph
+
+BIN = Path(sys.executable).parent
+BROKEN = ("Traceback", "terminate called", "Fatal Python error", "KeyboardInterrupt")
+
+
+def stepping(logs: Path) -> bool:
+    clock = logs / "sim_clock.log"
+    return clock.exists() and "participants ready; stepping" in clock.read_text()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGINT, signal.SIGINT, signal.SIGTERM],
+                         ids=["ctrl_c_1", "ctrl_c_2", "ctrl_c_3", "sigterm"])
+def test_a_signal_to_the_bringup_group_ends_every_process_cleanly(ros_domain: int, tmp_path: Path,
+                                                                   sig: signal.Signals) -> None:
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen([str(BIN / "prosthesis"), "bringup", "--record", str(tmp_path / "bag"), "--log-dir",
+                             str(logs)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        assert wait_for(lambda: stepping(logs), 180.0), "the graph steps"
+        children = child_pids(proc.pid)
+        os.killpg(proc.pid, sig)
+        out = proc.communicate(timeout=60)[0].decode()
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, out
+    assert not any(alive(pid) for pid in children), "no node outlives the bring-up"
+    texts = {p.name: p.read_text(errors="replace") for p in logs.iterdir()}
+    assert len(texts) == 7 and not [name for name, text in texts.items() if any(b in text for b in BROKEN)], texts
+    assert (tmp_path / "bag" / "metadata.yaml").is_file(), "the recorder closed the bag"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_a_signal_to_one_node_ends_it_with_exit_code_0(context: Context, sig: signal.Signals) -> None:
+    from geometry_msgs.msg import WrenchStamped
+
+    from prosthesis_base.ros.runtime import make_executor
+
+    probe = Node("shutdown_probe", context=context)
+    got: list[WrenchStamped] = []
+    probe.create_subscription(WrenchStamped, "/finger/fingertip/wrench", got.append, 10)
+    executor = make_executor(context)
+    executor.add_node(probe)
+    try:
+        with Graph(GraphSpec(mode="realtime", controller=False)) as graph:
+            assert wait_for(lambda: len(got) > 5, 120.0, lambda: executor.spin_once(timeout_sec=0.05)), "it runs"
+            graph.kill("/finger/force_sensor", sig)
+            assert graph.processes["/finger/force_sensor"].wait(60) == 0, "a signal is a normal stop"
+            assert not graph.failed().keys() - {"/finger/force_sensor"}, "the others go on"
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
