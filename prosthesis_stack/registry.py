@@ -185,9 +185,13 @@ EXECUTABLES: tuple[Executable, ...] = (
 # -- views (they read EXECUTABLES when called, so an entry added to it is seen everywhere) ------------------------
 
 
+LAUNCHER = "prosthesis_stack.launcher"
+
+
 def console_scripts() -> list[str]:
-    """``setup.py``'s ``console_scripts``: ``"name = module:function"`` for every executable."""
-    return [f"{e.name} = {e.entry_point}" for e in EXECUTABLES]
+    """``setup.py``'s ``console_scripts``: every executable through :mod:`prosthesis_stack.launcher` (which runs
+    the entry point with a quiet Ctrl-C while it imports)."""
+    return [f"{e.name} = {LAUNCHER}:{e.name}" for e in EXECUTABLES]
 
 
 def executable(name: str) -> Executable:

@@ -92,7 +92,7 @@ def test_setup_reads_the_registry_with_the_standard_library_only() -> None:
 def test_the_installed_console_scripts_are_the_registry() -> None:
     installed = {ep.name: ep.value for ep in entry_points(group="console_scripts") if ep.value.startswith(
         ("prosthesis_base", "prosthesis_sim", "prosthesis_control", "prosthesis_stack"))}
-    assert installed == {e.name: e.entry_point for e in registry.EXECUTABLES}, "reinstall: make venv"
+    assert installed == {e.name: f"{registry.LAUNCHER}:{e.name}" for e in registry.EXECUTABLES}, "reinstall: make venv"
 
 
 def test_a_registry_entry_is_all_setup_needs_for_a_new_executable(tmp_path: Path) -> None:
@@ -103,7 +103,7 @@ def test_a_registry_entry_is_all_setup_needs_for_a_new_executable(tmp_path: Path
     text += f"\nEXECUTABLES = (*EXECUTABLES, {PROBE_ENTRY})\n"
     (tmp_path / "prosthesis_stack" / "registry.py").write_text(text)
     scripts = run_setup_py(tmp_path)["scripts"]
-    assert "probe = test_registry:main" in scripts
+    assert f"probe = {registry.LAUNCHER}:probe" in scripts
     assert scripts[:-1] == registry.console_scripts(), "the other executables are unchanged"
 
 

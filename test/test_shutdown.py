@@ -71,3 +71,44 @@ def test_a_signal_to_one_node_ends_it_with_exit_code_0(context: Context, sig: si
     finally:
         executor.shutdown()
         probe.destroy_node()
+
+
+# Loaded by the executable's interpreter at start-up (PYTHONPATH): the first import of numpy or rclpy announces
+# itself in a file and then takes 30 s, as a slow import on a loaded machine would, so that the test's SIGINT is
+# sure to land in the middle of the imports.
+SLOW_IMPORT = """
+import os, sys, time
+
+class SlowImport:
+    done = False
+
+    def find_spec(self, name, path=None, target=None):
+        if not SlowImport.done and name in ("numpy", "rclpy"):
+            SlowImport.done = True
+            open(os.environ["SLOW_IMPORT_MARK"], "w").close()
+            time.sleep(30)
+        return None
+
+sys.meta_path.insert(0, SlowImport())
+"""
+
+
+@pytest.mark.parametrize("name", ["phalanx_dynamics", "grasp_controller", "prosthesis"])
+def test_ctrl_c_while_an_executable_is_still_importing_exits_0_without_a_traceback(ros_domain: int,
+                                                                                   tmp_path: Path,
+                                                                                   name: str) -> None:
+    """``ros2 launch`` sends SIGINT to every process at Ctrl-C, also to one still importing scipy (a second or
+    more on a loaded machine): the console script's launcher ends it with 0, no KeyboardInterrupt traceback."""
+    (tmp_path / "sitecustomize.py").write_text(SLOW_IMPORT)
+    mark = tmp_path / "importing"
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "SLOW_IMPORT_MARK": str(mark)}
+    args = [str(BIN / name), *(["bringup"] if name == "prosthesis" else [])]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    try:
+        assert wait_for(mark.exists, 30.0), "the executable reached its imports"
+        proc.send_signal(signal.SIGINT)
+        out = proc.communicate(timeout=60)[0].decode()
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 0, out
+    assert not any(b in out for b in BROKEN), out
