@@ -13,6 +13,7 @@ from array import array
 from pathlib import Path
 from typing import Any
 
+import pytest
 import rclpy
 from bringup_user import NS, bringup_and_observer
 from conftest import wait_for
@@ -25,6 +26,8 @@ from rosgraph_msgs.msg import Clock
 
 from prosthesis_base.ros.lockstep import ns_to_stamp, stamp_to_ns
 from prosthesis_sim.nodes.brake import BrakeNode
+
+pytestmark = pytest.mark.graph
 
 TARGET = 20.0
 NODES = [f"{NS}/{n}" for n in ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "grasp_controller")]
