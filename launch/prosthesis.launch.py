@@ -2,7 +2,7 @@
 
     ros2 launch prosthesis_stack prosthesis.launch.py [namespace:=/finger] [mode:=lockstep|realtime]
         [controller:=true|false] [params_file:=FILE] [fingers:=N] [participants:=/my_controller]
-        [record:=BAG] [storage:=mcap|sqlite3] [real_time_factor:=0]
+        [record:=BAG] [storage:=mcap|sqlite3] [real_time_factor:=0] [nodes:=NAME,...] [clock:=true|false]
     ros2 launch prosthesis_stack prosthesis.launch.py --show-args      (what each argument means)
 
 ``hand.launch.py`` (``fingers:=5``), ``plant.launch.py`` (no grasp_controller: your controller) and
@@ -39,6 +39,9 @@ ARGUMENTS = (
     ("record", "", "record the contract topics into this new bag directory (the recorder joins the lockstep)"),
     ("storage", "mcap", "bag storage: mcap or sqlite3"),
     ("real_time_factor", "0.0", "lockstep pacing: simulated seconds per wall second (0 = as fast as possible)"),
+    ("nodes", "", "start only these executables of the graph, comma-separated (e.g. stepper_driver,brake or "
+                  "/finger2/grasp_controller; default: all); the rest run on other hosts with the same arguments"),
+    ("clock", "true", "lockstep: start sim_clock here (false: it runs on another host and waits for this one)"),
 )
 
 
@@ -46,22 +49,28 @@ def _split(value):
     return [item.strip() for item in value.split(",") if item.strip()]
 
 
+def _true(value):
+    return value.lower() in ("true", "1", "yes")
+
+
 def graph_launches(context):
-    """The graph's node launches from the launch arguments (the one place this file imports the package)."""
-    from prosthesis_stack.graph import GraphSpec, node_launches, validate_launches
+    """The launches of this host's part of the graph from the launch arguments (the one place this file imports
+    the package); the whole graph is checked."""
+    from prosthesis_stack.graph import GraphSpec, local_launches, node_launches, validate_launches
 
     def arg(name):
         return LaunchConfiguration(name).perform(context)
 
     spec = GraphSpec(
         mode=arg("mode"), namespace=arg("namespace"), fingers=int(arg("fingers")),
-        controller=arg("controller").lower() in ("true", "1", "yes"), params_files=_split(arg("params_file")),
+        controller=_true(arg("controller")), params_files=_split(arg("params_file")),
         extra_participants=["/" + name.strip("/") for name in _split(arg("participants"))],
         real_time_factor=float(arg("real_time_factor")), record=arg("record") or None, storage=arg("storage"),
+        nodes=_split(arg("nodes")) or None, clock=_true(arg("clock")),
     )
     launches = node_launches(spec)
     validate_launches(launches)
-    return launches
+    return local_launches(spec, launches)
 
 
 def _nodes(context, *args, **kwargs):

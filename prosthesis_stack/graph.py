@@ -23,6 +23,7 @@ from typing import Any
 import yaml
 
 from prosthesis_base import config
+from prosthesis_base.errors import ConfigError
 from prosthesis_stack import registry
 from prosthesis_stack.node_params import check_shared, split_params
 
@@ -31,6 +32,8 @@ PLANT_NODES = registry.names("plant")
 CONTROLLER_NODE = registry.controller_node()
 #: the shipped presets every node of a bring-up gets, in order (launch files import these)
 DEFAULT_FILES = registry.default_files()
+#: sim_clock's start-up patience when part of the graph runs on other hosts [s] (ClockParams' upper bound)
+SPLIT_STARTUP_TIMEOUT = 3600.0
 
 
 # The graph's processes announce a DDS participant lease of an hour (Fast DDS, the Jazzy default RMW, would drop a
@@ -65,6 +68,11 @@ class GraphSpec:
     record: str | None = None
     storage: str = "mcap"
     log_dir: str | None = None
+    #: start only these executables of the graph (node names, every finger's instance, or fully qualified names
+    #: such as ``/finger2/brake``); None = all. The rest run elsewhere: sim_clock still waits for the whole graph.
+    nodes: list[str] | None = None
+    #: start sim_clock here (lockstep); False leaves it to another host
+    clock: bool = True
 
     def namespaces(self) -> list[str]:
         """The finger namespaces: ``/finger``, or ``/finger1`` ... ``/fingerN`` for a hand."""
@@ -83,6 +91,17 @@ class GraphSpec:
         """Fully qualified names of the lockstep participants sim_clock waits for."""
         return [f"{ns}/{n}" for ns in self.namespaces() for n in self.finger_nodes()] + self.extra_participants
 
+    @property
+    def split(self) -> bool:
+        """Part of the graph runs elsewhere (``nodes`` or ``clock`` say so)."""
+        return self.nodes is not None or not self.clock
+
+    def starts(self, launch: NodeLaunch) -> bool:
+        """Whether this bring-up starts ``launch`` (``nodes`` and ``clock``); the others run on other hosts."""
+        if not self.clock and registry.executable(launch.name).role == "clock":
+            return False
+        return self.nodes is None or launch.name in self.nodes or launch.fqn in self.nodes
+
 
 @dataclass(frozen=True)
 class NodeLaunch:
@@ -92,6 +111,11 @@ class NodeLaunch:
     namespace: str
     params: dict[str, Any]
     shared: frozenset[str] = frozenset()
+
+    @property
+    def fqn(self) -> str:
+        """The node's fully qualified name, e.g. ``/finger/brake``."""
+        return f"{self.namespace.rstrip('/')}/{self.name}"
 
 
 def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
@@ -112,11 +136,29 @@ def node_launches(spec: GraphSpec) -> list[NodeLaunch]:
     if spec.mode == "lockstep":
         (clock_node,) = registry.names("clock")
         clock = {"step": spec.step, "real_time_factor": spec.real_time_factor, "end_time": spec.end_time,
-                 "participants": spec.participants(), "use_sim_time": False, **spec.overrides.get(clock_node, {})}
+                 "participants": spec.participants(), "use_sim_time": False}
+        if spec.split:  # the other hosts' nodes may start much later: wait for the whole graph, not 60 s
+            clock["startup_timeout"] = SPLIT_STARTUP_TIMEOUT
+        clock.update(spec.overrides.get(clock_node, {}))
         launches.append(NodeLaunch(clock_node, "/", clock))
     if spec.record:
         launches.insert(0, _recorder_launch(spec, launches))
     return launches
+
+
+def local_launches(spec: GraphSpec, launches: Sequence[NodeLaunch]) -> list[NodeLaunch]:
+    """The launches this bring-up starts (:meth:`GraphSpec.starts`); a ``nodes`` entry naming no executable of
+    the graph is a ``ConfigError`` listing what there is."""
+    known = {x.name for x in launches} | {x.fqn for x in launches}
+    unknown = sorted(set(spec.nodes or ()) - known)
+    if unknown:
+        names = ", ".join(sorted({x.name for x in launches}))
+        raise ConfigError(f"--nodes {','.join(unknown)}: not in this graph (its executables: {names}; "
+                                 "or a fully qualified name such as /finger/brake)")
+    local = [x for x in launches if spec.starts(x)]
+    if not local:
+        raise ConfigError("--nodes / --no-clock leave nothing to start on this host")
+    return local
 
 
 def _recorder_launch(spec: GraphSpec, launches: list[NodeLaunch]) -> NodeLaunch:
@@ -186,6 +228,7 @@ class Graph:
         self.spec = spec
         self.launches = node_launches(spec)
         validate_launches(self.launches)
+        self.local = local_launches(spec, self.launches)
         self._tmp = tempfile.TemporaryDirectory(prefix="prosthesis_graph_")
         self.folder = Path(self._tmp.name)
         self.processes: dict[str, subprocess.Popen[bytes]] = {}
@@ -217,13 +260,12 @@ class Graph:
         if self.spec.composed:
             self._start_composed()
             return
-        for launch in self.launches:
-            fqn = f"{launch.namespace.rstrip('/')}/{launch.name}"
-            self.processes[fqn] = self._spawn(launch, fqn)
+        for launch in self.local:
+            self.processes[launch.fqn] = self._spawn(launch, launch.fqn)
 
     def _start_composed(self) -> None:
         plan_file = self.folder / "composed.json"
-        plan_file.write_text(json.dumps(composed_plan(self.launches, self.folder)))
+        plan_file.write_text(json.dumps(composed_plan(self.local, self.folder)))
         self.processes["composed"] = subprocess.Popen(
             [sys.executable, "-m", "prosthesis_stack.composed", str(plan_file)],
             env=self.env, stdout=self._log("composed"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -237,7 +279,7 @@ class Graph:
     def restart(self, fqn: str, changed: Mapping[str, Any] | None = None) -> None:
         """Start the node again with its parameters: those it was launched with, updated by ``changed`` (the
         values it accepted at run time). Its log goes to ``<node>_restart<n>.log``."""
-        launch = next(x for x in self.launches if f"{x.namespace.rstrip('/')}/{x.name}" == fqn)
+        launch = next(x for x in self.launches if x.fqn == fqn)
         if changed:
             launch = replace(launch, params={**launch.params, **changed})
         self.expected_exits.discard(fqn)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from prosthesis_base.params import param, positive, validate
-from prosthesis_stack.graph import CONTROLLER_NODE, PLANT_NODES, Graph, GraphSpec
+from prosthesis_stack.graph import CONTROLLER_NODE, PLANT_NODES, Graph, GraphSpec, node_launches
 
 ACTIONS = ("continue", "respawn", "shutdown")
 FINGER_NODES = (*PLANT_NODES, CONTROLLER_NODE)
@@ -71,11 +71,15 @@ def policies(default: str = "continue", per_node: Mapping[str, str] | None = Non
 
 
 def supervised(spec: GraphSpec) -> GraphSpec:
-    """``spec`` with sim_clock told which participants a supervisor watches (those the graph starts): it judges
-    them by exit notices alone, never by the DDS graph, so a stopped process is waited for however long."""
+    """``spec`` with sim_clock told which participants a supervisor watches (those the graph starts here): it
+    judges them by exit notices alone, never by the DDS graph, so a stopped process is waited for however long.
+    Those another host starts (``spec.nodes``) are judged by the DDS graph: a clean exit there is seen at once."""
     watched = [p for p in spec.participants() if p not in spec.extra_participants]
     if spec.record:
         watched.append("/bag_recorder")
+    if spec.split:
+        local = {x.fqn for x in node_launches(spec) if spec.starts(x)}
+        watched = [p for p in watched if p in local]
     clock = {**spec.overrides.get("sim_clock", {}), "supervised": watched}
     return replace(spec, overrides={**spec.overrides, "sim_clock": clock})
 

@@ -31,6 +31,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--namespace", default="/finger", help="finger namespace (default /finger)")
     parser.add_argument("--fingers", type=int, default=1, help="number of fingers (namespaces NS1..NSn if > 1)")
     parser.add_argument("--no-controller", action="store_true", help="plant only: bring your own controller")
+    parser.add_argument("--nodes", action="append", default=[], metavar="NAME[,NAME...]",
+                        help="start only these executables of the graph described (default: all), e.g. "
+                             "stepper_driver,brake or /finger2/grasp_controller; the rest run on other hosts, given "
+                             "the same description; repeatable (README, Several machines)")
+    parser.add_argument("--no-clock", action="store_true",
+                        help="lockstep: sim_clock runs on another host (it waits for every node of the graph)")
     parser.add_argument("--participant", action="append", default=[], metavar="FQN",
                         help="lockstep: also wait each step for this node's /lockstep/done (your controller, "
                              "e.g. /my_controller; docs/own_controller.md); repeatable")
@@ -94,9 +100,15 @@ def spec_from_args(args: argparse.Namespace) -> GraphSpec:
         extra_participants=["/" + name.strip("/") for name in args.participant],
         overrides=parse_overrides(args.set), step=args.step, real_time_factor=args.real_time_factor,
         end_time=args.duration if args.mode == "lockstep" else 0.0, record=args.record, storage=args.storage,
-        log_dir=args.log_dir,
+        log_dir=args.log_dir, nodes=selected_nodes(args.nodes), clock=not args.no_clock,
     )
     return supervised(spec) if spec.mode == "lockstep" else spec
+
+
+def selected_nodes(items: list[str]) -> list[str] | None:
+    """``--nodes a,b --nodes c`` → ``["a", "b", "c"]``; none given → None (the whole graph)."""
+    names = [name.strip() for item in items for name in item.split(",") if name.strip()]
+    return names or None
 
 
 class StopRequested(Exception):  # noqa: N818 - a signal, not an error
@@ -125,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                                 log=_say)
         graph.start()
         print(f"prosthesis bringup: {len(graph.processes)} process(es), {spec.mode}, fingers "
-              f"{' '.join(spec.namespaces())}" + (f", recording {spec.record}" if spec.record else "")
+              f"{' '.join(spec.namespaces())}" + _part(graph) + (f", recording {spec.record}" if spec.record else "")
               + "; Ctrl-C to stop", flush=True)
         _wait(supervisor, monitor, spec, args.duration)
     except StopRequested:
@@ -140,6 +152,13 @@ def run(args: argparse.Namespace) -> int:
     for line in supervisor.summary():
         _say(line)
     return 1
+
+
+def _part(graph: Graph) -> str:
+    """`` (nodes here: ...)`` when this bring-up starts part of the graph."""
+    if not graph.spec.split:
+        return ""
+    return f" (here: {', '.join(x.fqn for x in graph.local)}; the rest on other hosts)"
 
 
 def _say(line: str) -> None:

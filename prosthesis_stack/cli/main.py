@@ -22,6 +22,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "plot": ("prosthesis_stack.bags.plot", "plot a recorded run"),
     "bag": ("prosthesis_stack.bags.bag_cli", "bag tools: info, repair"),
     "simulate": ("prosthesis_stack.cli.simulate", "run a whole grasp in one process (the reference)"),
+    "discovery-server": ("prosthesis_stack.cli.discovery", "run Fast DDS Discovery Server (discovery without "
+                         "multicast, for several machines)"),
 }
 BENCH = "prosthesis_stack.cli.bench"
 BENCH_HELP = "benchmarks as ratios against baselines run in the same process"

@@ -15,6 +15,10 @@ A dropped participant is reported on ``/diagnostics`` (ERROR) and on the latched
 participant no longer waited for, comma-separated), where the others learn not to wait for its outputs; the
 clock steps on at once and takes it back when it reports again (a respawned process).
 ``real_time_factor`` > 0 paces the clock against the wall clock; 0 runs as fast as the participants allow.
+
+The participants are the whole graph of the bring-up's description, wherever each node runs (``prosthesis
+bringup --nodes`` on several hosts): the first step waits for all of them (up to ``startup_timeout``; a split
+bring-up sets it to an hour), naming every few seconds those still missing.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from prosthesis_base.shell_params import ClockParams
 EXIT_NOTICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 GRAPH_CHECK_PERIOD = 0.2  # [s] wall: how often a blocked clock asks the DDS graph who is still there
+STARTUP_REPORT_PERIOD = 5.0  # [s] wall: how often the clock says whom it still waits for at start-up
 
 
 class SimClock(Node):
@@ -73,6 +78,7 @@ class SimClock(Node):
         self._wall_start = time.monotonic()
         self._sim_start = self.t_ns
         self._held = False
+        self._startup_reported = time.monotonic()
         self._finished_sent = False
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
         self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
@@ -144,6 +150,7 @@ class SimClock(Node):
                 self._drop(sorted(self.waiting), "did not start")
             else:
                 self._publish()  # repeat t_0 until every participant has matched and answered
+                self._report_startup(now)
             return
         if self._held and not self.waiting:
             self._advance()
@@ -151,6 +158,16 @@ class SimClock(Node):
         timeout = self.params.participant_timeout
         if self.waiting and timeout > 0.0 and blocked > timeout:
             self._drop(sorted(self.waiting), "stopped answering")
+
+    def _report_startup(self, now: float) -> None:
+        """Say whom the first step still waits for (the nodes of a graph split over hosts start when their host
+        does: this names the host that is missing)."""
+        if now - self._startup_reported < STARTUP_REPORT_PERIOD:
+            return
+        self._startup_reported = now
+        ready = len(self.expected) - len(self.waiting)
+        self.get_logger().info(f"{ready} of {len(self.expected)} participants ready; waiting for "
+                               f"{', '.join(sorted(self.waiting))}")
 
     def _left_graph(self, blocked: bool) -> list[str]:
         """Participants not under a supervisor that were in the DDS graph and are no longer (asked only of those
