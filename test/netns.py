@@ -8,8 +8,10 @@ cannot leave them, and the rest of the suite stays on loopback.
 
 Inside a host, DDS discovers over the subnet (``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``) and uses UDP only
 (``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``): the namespaces share /dev/shm, where Fast DDS would otherwise pass data
-between "hosts" through shared memory. ``multicast=False`` switches multicast off on every interface (no route
-for 224.0.0.0/4 either): what a network that drops multicast leaves, for the discovery-server test.
+between "hosts" through shared memory. ``multicast=False`` is a network that drops multicast, for the
+discovery-server test: the bridge forwards no multicast frame to any port (``mcast_flood off``; Fast DDS names
+the interface it sends discovery on, which the kernel honours even with the interface's ``multicast off`` flag
+and no route for 224.0.0.0/4, both also set), while unicast and ARP pass.
 """
 
 from __future__ import annotations
@@ -81,9 +83,10 @@ class TestHosts:
             _ip("-n", self.bridge_ns, "link", "add", f"p{i}", "type", "veth", "peer", "name", INTERFACE, "netns", ns)
             _ip("-n", self.bridge_ns, "link", "set", f"p{i}", "master", "br0")
             _ip("-n", ns, "addr", "add", f"{self.address(i)}/{PREFIX_LENGTH}", "dev", INTERFACE)
-            if not self.multicast:
+            if not self.multicast:  # the interface flag alone does not stop a socket that names its interface
                 _ip("-n", ns, "link", "set", "dev", INTERFACE, "multicast", "off")
                 _ip("-n", self.bridge_ns, "link", "set", "dev", f"p{i}", "multicast", "off")
+                _ip("-n", self.bridge_ns, "link", "set", "dev", f"p{i}", "type", "bridge_slave", "mcast_flood", "off")
             _ip("-n", self.bridge_ns, "link", "set", f"p{i}", "up")
             _ip("-n", ns, "link", "set", INTERFACE, "up")
             _ip("-n", ns, "link", "set", "lo", "up")
