@@ -16,8 +16,10 @@ and no route for 224.0.0.0/4, both also set), while unicast and ARP pass.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import subprocess
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -136,10 +138,8 @@ class TestHosts:
     def _kill_remaining(ns: str) -> None:
         pids = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, check=False).stdout
         for pid in (int(x) for x in pids.split()):
-            try:
-                os.kill(pid, 9)
-            except ProcessLookupError:
-                pass
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
 
     def existing(self) -> list[str]:
         """This object's namespaces that exist now (empty after :meth:`close`)."""

@@ -205,3 +205,32 @@ def test_demo_grasps_records_summarises_and_plots(ros_domain: int, tmp_path: Pat
         topics = {t.name: t.count for t in reader.summary().topics}
     assert topics["/finger/contact/wrench"] > 2000, "every lockstep step of the 2.15 s run is in the bag"
     assert "brake hold:" in out and "in-process reference: max force" in out, out
+
+
+@pytest.mark.slow
+def test_a_split_bringup_composed_and_recording_steps_as_one_graph(ros_domain: int, tmp_path: Path) -> None:
+    """Two bring-ups of one description (here on one machine; test_hosts.py puts them on two hosts): the plant
+    composed in one process, sim_clock, the controller and the recorder in the other; the recording holds every
+    step of every per-step topic, and both stop at --duration."""
+    bag = tmp_path / "bag"
+    common = [str(BIN / "prosthesis"), "bringup", "--record", str(bag), "--duration", "0.2"]
+    plant = subprocess.Popen([*common, "--composed", "--nodes", ",".join(names("plant"))],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rest = subprocess.Popen([*common, "--nodes", "sim_clock,grasp_controller,bag_recorder"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out_rest, _ = rest.communicate(timeout=180)
+        out_plant, _ = plant.communicate(timeout=60)
+    finally:
+        for proc in (plant, rest):
+            if proc.poll() is None:
+                stop_process(proc)
+    assert rest.returncode == 0 and plant.returncode == 0, out_rest + out_plant
+    assert "1 process(es)" in out_plant and "here: /finger/stepper_driver" in out_plant
+    from prosthesis_stack.bags.reader import open_bag
+    from prosthesis_stack.registry import step_topics
+
+    with open_bag(bag) as reader:
+        counts = {t.name: t.count for t in reader.summary().topics}
+    for topic in step_topics("plant", "controller"):
+        assert counts[f"/finger/{topic}"] == 201, f"{topic}: {counts.get(f'/finger/{topic}')} of 201 steps"

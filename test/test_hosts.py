@@ -10,6 +10,8 @@ the tests run on this machine's own network stays on loopback.
 
 from __future__ import annotations
 
+import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -23,13 +25,16 @@ import pytest
 from conftest import wait_for
 from netns import TestHosts, unavailable
 
+from prosthesis_base.errors import ConfigError
 from prosthesis_stack.bags.golden import record_scenario, recorded_topics
 from prosthesis_stack.bags.reader import open_bag
 from prosthesis_stack.bench.lockstep import grasp
-from prosthesis_stack.graph import GraphSpec
+from prosthesis_stack.cli import bringup, discovery
+from prosthesis_stack.graph import SPLIT_STARTUP_TIMEOUT, GraphSpec, NodeLaunch, local_launches, node_launches
 from prosthesis_stack.registry import names, step_topics
 
 HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
 PROSTHESIS = str(Path(sys.executable).with_name("prosthesis"))
 HOST_RUN = [sys.executable, str(HERE / "hosts_run.py")]
 PLANT = ",".join(names("plant"))
@@ -72,6 +77,83 @@ def hosts() -> Iterator[MakeHosts]:
     finally:
         for test_hosts in made:
             test_hosts.close()
+
+
+def _split_args(*argv: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    bringup.add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def _fqns(launches: list[NodeLaunch]) -> set[str]:
+    return {x.fqn for x in launches}
+
+
+def test_nodes_selects_executables_and_the_clock_waits_for_the_whole_graph() -> None:
+    """No ROS: ``--nodes`` by name (every finger) or fully qualified name; sim_clock's participants are every
+    node of the description (the recorder too), its start-up patience an hour, and it judges by exit notices only
+    what this host starts."""
+    spec = bringup.spec_from_args(_split_args("--fingers", "2", "--record", "bag", "--nodes",
+                                              "sim_clock,brake", "--nodes", "/finger2/grasp_controller"))
+    launches = node_launches(spec)
+    assert _fqns(local_launches(spec, launches)) == {"/sim_clock", "/finger1/brake", "/finger2/brake",
+                                                      "/finger2/grasp_controller"}
+    clock = next(x for x in launches if x.name == CLOCK).params
+    assert set(clock["participants"]) == {f"/finger{i}/{n}" for i in (1, 2) for n in names("plant", "controller")
+                                          } | {"/bag_recorder"}
+    assert set(clock["supervised"]) == {"/finger1/brake", "/finger2/brake", "/finger2/grasp_controller"}
+    assert clock["startup_timeout"] == SPLIT_STARTUP_TIMEOUT
+    whole = bringup.spec_from_args(_split_args("--fingers", "2"))
+    assert {x.fqn for x in local_launches(whole, node_launches(whole))} == {x.fqn for x in node_launches(whole)}
+    assert next(x for x in node_launches(whole) if x.name == CLOCK).params.get("startup_timeout") is None
+
+
+def test_no_clock_leaves_sim_clock_to_another_host_and_a_wrong_name_fails_fast() -> None:
+    spec = bringup.spec_from_args(_split_args("--no-clock"))
+    assert CLOCK not in {x.name for x in local_launches(spec, node_launches(spec))}
+    assert len(local_launches(spec, node_launches(spec))) == len(names("plant", "controller"))
+    out = subprocess.run([PROSTHESIS, "bringup", "--nodes", "stepper_driver,brakes"], capture_output=True, text=True,
+                         timeout=60, check=False)
+    assert out.returncode == 2 and "--nodes brakes: not in this graph" in out.stderr, out.stderr
+    nothing = bringup.spec_from_args(_split_args("--nodes", "sim_clock", "--no-clock"))
+    with pytest.raises(ConfigError, match="nothing to start"):
+        local_launches(nothing, node_launches(nothing))
+
+
+def test_launch_files_take_nodes_and_clock_arguments() -> None:
+    """No ROS: ``nodes:=`` and ``clock:=`` of prosthesis.launch.py (hand/plant/record include it) select the
+    same launches as ``--nodes`` and ``--no-clock``."""
+    from launch import LaunchContext
+
+    module_spec = importlib.util.spec_from_file_location("prosthesis_launch", ROOT / "launch" /
+                                                         "prosthesis.launch.py")
+    assert module_spec is not None and module_spec.loader is not None
+    launch_file = importlib.util.module_from_spec(module_spec)
+    module_spec.loader.exec_module(launch_file)
+    context = LaunchContext()
+    for name, default, _ in launch_file.ARGUMENTS:
+        context.launch_configurations[name] = default
+    context.launch_configurations.update({"fingers": "5", "nodes": "grasp_controller", "clock": "false"})
+    launches = launch_file.graph_launches(context)
+    assert _fqns(launches) == {f"/finger{i}/{CONTROLLER}" for i in range(1, 6)}
+    context.launch_configurations.update({"nodes": "", "clock": "true", "fingers": "1"})
+    assert CLOCK in {x.name for x in launch_file.graph_launches(context)}
+
+
+def test_discovery_server_command_and_library_path() -> None:
+    """No ROS: the server binary of this venv, with the folders of its libraries on LD_LIBRARY_PATH."""
+    command = discovery.server_command("198.18.0.1", 11811, 1)
+    assert Path(command[0]).name == "fast-discovery-server" and command[1:] == ["-i", "1", "-l", "198.18.0.1",
+                                                                                "-p", "11811"]
+    folders = discovery.library_path()
+    assert any((folder / "libfastrtps.so").exists() or list(folder.glob("libfastrtps.so*")) for folder in folders)
+    assert discovery.client_setting("198.18.0.1", 11811, 1) == ";198.18.0.1:11811"
+    out = subprocess.run([PROSTHESIS, "discovery-server", "--port", "0"], capture_output=True, text=True,
+                         timeout=60, check=False)
+    assert out.returncode == 2 and "--port 0" in out.stderr
+    printed = subprocess.run([PROSTHESIS, "discovery-server", "--print-command"], capture_output=True, text=True,
+                             timeout=60, check=True).stdout
+    assert "ros_fastrtps.libs" in printed and "ROS_DISCOVERY_SERVER=" in printed
 
 
 def test_test_hosts_are_removed_also_when_the_test_fails() -> None:

@@ -24,6 +24,8 @@ from prosthesis_base.errors import ConfigError, ParameterError
 from prosthesis_stack.graph import Graph, GraphSpec
 from prosthesis_stack.supervisor import ExitPolicy, Supervisor, policies, supervised
 
+END_PATIENCE = 15.0  # wall s the participants get to finish the last step of --duration before the bring-up stops
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -169,9 +171,13 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
     """Until a stop signal, the duration (sim time in lockstep, wall time in realtime), a ``shutdown`` policy, or
     no process left to run."""
     deadline = time.monotonic() + duration if spec.mode == "realtime" and duration > 0 else None
+    reached: float | None = None  # when /clock reached the duration
     while supervisor.poll():
         if spec.mode == "lockstep" and duration > 0 and monitor.now >= duration - 1e-9:
-            return
+            reached = time.monotonic() if reached is None else reached
+            # every participant (a recorder on any host) finished the last step, or it will not any more
+            if monitor.finished or time.monotonic() - reached > END_PATIENCE:
+                return
         if deadline is not None and time.monotonic() >= deadline:
             return
         monitor.spin_once(0.05)
@@ -179,8 +185,8 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
 
 class _GraphMonitor:
     """The bring-up's own node: tells sim_clock of exits (``/lockstep/exited``), keeps every parameter change the
-    nodes accept (``/parameter_events``) for a respawn, and with ``follow_clock`` follows /clock (``--duration``;
-    1 kHz of callbacks otherwise spent for nothing)."""
+    nodes accept (``/parameter_events``) for a respawn, and with ``follow_clock`` follows /clock and sim_clock's
+    ``/lockstep/finished`` (``--duration``; 1 kHz of callbacks otherwise spent for nothing)."""
 
     def __init__(self, follow_clock: bool) -> None:
         import rclpy
@@ -188,9 +194,10 @@ class _GraphMonitor:
         from rclpy.context import Context
         from rclpy.qos import qos_profile_parameter_events
         from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import TimeReference
         from std_msgs.msg import String
 
-        from prosthesis_base.ros.lockstep import EXITED_TOPIC
+        from prosthesis_base.ros.lockstep import EXITED_TOPIC, FINISHED_TOPIC, LATCHED_QOS
         from prosthesis_base.ros.runtime import make_executor
         from prosthesis_stack.nodes.sim_clock import EXIT_NOTICE_QOS
 
@@ -201,8 +208,10 @@ class _GraphMonitor:
         self._changes: dict[str, dict[str, Any]] = {}
         self._string = String
         self._exited = self._node.create_publisher(String, EXITED_TOPIC, EXIT_NOTICE_QOS)
+        self.finished = False
         if follow_clock:
             self._node.create_subscription(Clock, "/clock", self._on_clock, 10)
+            self._node.create_subscription(TimeReference, FINISHED_TOPIC, self._on_finished, LATCHED_QOS)
         self._node.create_subscription(ParameterEvent, "/parameter_events", self._on_parameters,
                                        qos_profile_parameter_events)
         self._executor = make_executor(self._context)
@@ -220,6 +229,9 @@ class _GraphMonitor:
         for p in event.changed_parameters:
             value = parameter_value_to_python(p.value)
             values[p.name] = list(value) if not isinstance(value, (str, bytes, bool, int, float)) else value
+
+    def _on_finished(self, msg: Any) -> None:
+        self.finished = True
 
     def notify_exit(self, fqn: str) -> None:
         self._exited.publish(self._string(data=fqn))
