@@ -5,6 +5,9 @@ runs a hand of five namespaced fingers (``/finger1`` … ``/finger5``); ``--no-c
 external controller on ``motor/command``, ``motor/enable`` and ``brake/command``. DDS stays on loopback unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is set by the user.
 
+Several machines: every host runs the same description with ``--nodes`` (and ``--no-clock``) naming its part;
+sim_clock, wherever it runs, waits for every node of the description (README, "Several machines").
+
 A node whose process dies does not take the others down: ``--on-exit`` chooses, per node, to continue without it
 (default), respawn it (``--respawn``) or shut everything down (:mod:`prosthesis_stack.supervisor`). Exit code 0
 when nothing died, 1 when a node's process exited on its own (a summary on stderr says which, how and how often it

@@ -24,6 +24,9 @@ from prosthesis_base.errors import ConfigError
 SERVER = "fast-discovery-server"
 WHEEL_LIBS = "ros_fastrtps.libs"  # the wheel's bundled libraries (auditwheel), next to its package folder
 DEFAULT_PORT = 11811  # Fast DDS's default discovery-server port
+# the well-known ports of DDSI-RTPS 2.x, section 9.6.1.1: PB + DG * domain + offset (+ PG * participant id)
+PORT_BASE, DOMAIN_GAIN, PARTICIPANT_GAIN = 7400, 250, 2
+OFFSETS = {"discovery multicast": 0, "user multicast": 1, "discovery unicast": 10, "user unicast": 11}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -32,6 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"UDP port (default {DEFAULT_PORT})")
     parser.add_argument("--server-id", type=int, default=0,
                         help="position of this server in the clients' ROS_DISCOVERY_SERVER list (0 = first)")
+    parser.add_argument("--ports", action="store_true",
+                        help="print the UDP ports a firewall must pass for ROS_DOMAIN_ID (or --domain) and exit")
+    parser.add_argument("--domain", type=int, help="domain for --ports (default: ROS_DOMAIN_ID, else 0)")
+    parser.add_argument("--participants", type=int, default=30,
+                        help="for --ports: DDS participants (processes with nodes) on the busiest host (default 30)")
     parser.add_argument("--print-command", action="store_true",
                         help="print the command line and library path that would run, and exit")
 
@@ -75,6 +83,31 @@ def server_command(address: str, port: int, server_id: int = 0) -> list[str]:
     return [str(server_binary()), "-i", str(server_id), "-l", address, "-p", str(port)]
 
 
+def rtps_ports(domain: int, participants: int) -> dict[str, tuple[int, int]]:
+    """The UDP port ranges (first, last) a host's DDS traffic uses on ``domain`` with up to ``participants``
+    participants on it (each process with nodes is one; participant ids count from 0 per host)."""
+    if not 0 <= domain <= 232:
+        raise ConfigError(f"domain {domain}: ROS 2 domains are 0-232")
+    if participants < 1:
+        raise ConfigError(f"--participants {participants}: must be at least 1")
+    base = PORT_BASE + DOMAIN_GAIN * domain
+    out: dict[str, tuple[int, int]] = {}
+    for what, offset in OFFSETS.items():
+        last = base + offset + (PARTICIPANT_GAIN * (participants - 1) if "unicast" in what else 0)
+        if last > 65535:
+            raise ConfigError(f"domain {domain} with {participants} participants runs past UDP port 65535")
+        out[what] = (base + offset, last)
+    return out
+
+
+def _print_ports(domain: int, participants: int) -> None:
+    print(f"UDP ports of ROS domain {domain}, up to {participants} participants per host (RTPS 9.6.1.1):")
+    for what, (first, last) in rtps_ports(domain, participants).items():
+        step = "" if first == last else f"-{last}" + (" (every 2nd)" if last - first > 1 else "")
+        print(f"  {what:20s} {first}{step}")
+    print(f"  {'discovery server':20s} {DEFAULT_PORT} (on its host, if you run one)")
+
+
 def client_setting(address: str, port: int, server_id: int = 0) -> str:
     """What clients set in ``ROS_DISCOVERY_SERVER`` for this server (its id is its position in the list)."""
     shown = "HOST_ADDRESS" if address in ("0.0.0.0", "::") else address
@@ -83,6 +116,10 @@ def client_setting(address: str, port: int, server_id: int = 0) -> str:
 
 def run(args: argparse.Namespace) -> int:
     try:
+        if args.ports:
+            domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+            _print_ports(domain, args.participants)
+            return 0
         command = server_command(args.address, args.port, args.server_id)
     except ConfigError as exc:
         print(f"prosthesis discovery-server: {exc}", file=sys.stderr)
