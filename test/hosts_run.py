@@ -45,7 +45,7 @@ def scenario(args: argparse.Namespace) -> dict[str, Any]:
     run_with = record_scenario if spec.record else run_scenario
     run = run_with(spec, grasp(args.duration), deadline=args.deadline, during=during, watch=args.watch)
     return {"rtf": rate(samples), "wall": run.wall_time, "sim": run.sim_time, "exit_codes": run.exit_codes,
-            "states": {ns: c.watch.state() if c.watch else None for ns, c in run.commanders.items()}}
+            "states": {ns: c.watch.state if c.watch else None for ns, c in run.commanders.items()}}
 
 
 def probe(args: argparse.Namespace) -> dict[str, Any]:
@@ -80,6 +80,16 @@ def probe(args: argparse.Namespace) -> dict[str, Any]:
             states[ns] = msg.data
         return on_state
 
+    faults: dict[str, str] = {}
+
+    def keep_faults(msg: Any) -> None:  # why a controller FAULTed (its /diagnostics message says)
+        for status in msg.status:
+            if "grasp_controller" in status.name and "fault" in status.message.lower():
+                faults.setdefault(status.name, status.message)
+
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", keep_faults, 100)
     commands = []
     for ns in namespaces:
         node.create_subscription(WrenchStamped, f"{ns}/{PROBED[0]}", keep(f"{ns}/{PROBED[0]}"), qos)
@@ -102,7 +112,8 @@ def probe(args: argparse.Namespace) -> dict[str, Any]:
         executor.shutdown()
         node.destroy_node()
         try_shutdown(context=context)
-    return {"stamps": stamps, "states": states, "window": time.monotonic() - first[0] if first else 0.0}
+    window = time.monotonic() - first[0] if first else 0.0
+    return {"stamps": stamps, "states": states, "faults": faults, "window": window}
 
 
 def main(argv: list[str] | None = None) -> int:

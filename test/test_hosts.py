@@ -232,8 +232,9 @@ def test_lockstep_split_over_two_hosts_records_what_one_host_records(ros_domain:
 @pytest.mark.slow
 def test_discovery_server_joins_hosts_that_drop_multicast(ros_domain: int, hosts: MakeHosts,
                                                           tmp_path: Path) -> None:
-    """Multicast off on every interface: subnet discovery finds nobody on the other host; with
-    ``prosthesis discovery-server`` on host 0 and ``ROS_DISCOVERY_SERVER`` on both, the split graph steps."""
+    """Multicast blocked between the hosts: subnet discovery finds nobody on the other host; with
+    ``prosthesis discovery-server`` on host 0 and ``ROS_DISCOVERY_SERVER`` on both, the split graph steps; with
+    ``ROS_STATIC_PEERS`` naming the other host, too."""
     net = hosts(2, multicast=False)
     server_address = f"{net.address(0)}:11811"
     split = [("--nodes", f"{CLOCK},{CONTROLLER}"), ("--nodes", PLANT)]
@@ -264,6 +265,15 @@ def test_discovery_server_joins_hosts_that_drop_multicast(ros_domain: int, hosts
                         f"{(tmp_path / 'server0' / 'sim_clock.log').read_text()[-2000:]}")
     assert "all 5 participants ready" in (tmp_path / "server0" / "sim_clock.log").read_text()
     assert server.poll() is None, (tmp_path / "server.log").read_text()
+    server.terminate()
+    server.wait(20)
+
+    # or each host names the other: ROS_STATIC_PEERS (unicast, no server)
+    peers = [net.start(i, [PROSTHESIS, "bringup", *nodes, "--duration", "0.2"],
+                       net.env(ros_domain, {"ROS_STATIC_PEERS": net.address(1 - i)}), log=tmp_path / f"peers{i}.out")
+             for i, nodes in enumerate(split)]
+    for i, p in enumerate(peers):
+        assert p.wait(120) == 0, (tmp_path / f"peers{i}.out").read_text()
 
 
 # --- figures (docs/benchmarks.md, "Several hosts") ---------------------------------------------------------------
@@ -342,7 +352,8 @@ def _realtime(net: TestHosts, domain: int, tmp_path: Path, tag: str, fingers: in
     return {"sensor_rate_hz": _rate(plant_side["stamps"], wrench),
             "controller_rate_hz": _rate(ctl_side["stamps"], command),
             "lost": lost_up + lost_down, "sent": sent_up + sent_down,
-            "states": " ".join(sorted(set(ctl_side["states"].values())))}  # type: ignore[dict-item]
+            "states": " ".join(sorted(set(ctl_side["states"].values()))),  # type: ignore[dict-item]
+            "faults": "; ".join(ctl_side["faults"].values())}  # type: ignore[dict-item]
 
 
 @pytest.mark.graph
@@ -381,7 +392,8 @@ def test_figures_hand_over_three_hosts_and_realtime_over_two(ros_domain: int, ho
         assert rt["sent"] > 0
         lines.append(f"realtime finger, plant and controller on {count} host(s): sensor {rt['sensor_rate_hz']:.0f} "
                      f"Hz, controller {rt['controller_rate_hz']:.0f} Hz (nominal 1000), lost {rt['lost']}/"
-                     f"{rt['sent']} messages between the hosts' probes, grasp state {rt['states']}")
+                     f"{rt['sent']} messages between the hosts' probes; final grasp state {rt['states']}; "
+                     f"{rt['faults'] or 'no fault'}")
         net.close()
     lines.append(f"({time.monotonic() - t0:.0f} s wall)")
     with capsys.disabled():
