@@ -234,3 +234,33 @@ def test_a_split_bringup_composed_and_recording_steps_as_one_graph(ros_domain: i
         counts = {t.name: t.count for t in reader.summary().topics}
     for topic in step_topics("plant", "controller"):
         assert counts[f"/finger/{topic}"] == 201, f"{topic}: {counts.get(f'/finger/{topic}')} of 201 steps"
+
+
+@pytest.mark.slow
+def test_a_split_realtime_hand_closes_with_its_controllers_in_another_bringup(ros_domain: int,
+                                                                              tmp_path: Path) -> None:
+    """Realtime, two fingers: the plant nodes from one bring-up, the controllers from another (test_hosts.py
+    measures this between two hosts); a listener commands 20 N and both fingers leave OPEN (a FAULT on lost
+    motor steps, which an overloaded machine's late timers can cause, also says the controller acted)."""
+    import json
+
+    common = [str(BIN / "prosthesis"), "bringup", "--mode", "realtime", "--fingers", "2"]
+    plant = subprocess.Popen([*common, "--nodes", ",".join(names("plant"))], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    controllers = subprocess.Popen([*common, "--nodes", "grasp_controller"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
+    out = tmp_path / "probe.json"
+    try:
+        probe = subprocess.run([sys.executable, str(ROOT / "test" / "hosts_run.py"), "probe", "--fingers", "2",
+                                "--seconds", "1", "--command", "20", "--deadline", "120", "--out", str(out)],
+                               capture_output=True, text=True, timeout=180)
+        assert probe.returncode == 0, probe.stderr
+        assert plant.poll() is None and controllers.poll() is None
+    finally:
+        stop_process(plant)
+        stop_process(controllers)
+    seen = json.loads(out.read_text())
+    for ns in ("/finger1", "/finger2"):
+        assert seen["stamps"].get(f"{ns}/fingertip/wrench") and seen["stamps"].get(f"{ns}/motor/command"), ns
+        assert seen["states"].get(ns) in ("CLOSING", "SQUEEZING", "HOLDING", "FAULT"), seen["states"]
+    assert plant.returncode == 0 and controllers.returncode == 0
