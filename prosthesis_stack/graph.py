@@ -3,6 +3,9 @@
 One process per node by default, or every node composed in one process with one executor. Parameters come from
 the shipped presets plus the user's params-files, merged and checked *before* anything starts (a bad value fails
 fast with the parameter's name), then handed to every node as one params-file keyed ``/**/<node>``.
+
+A graph may be split over hosts: each host describes the whole graph (the same spec) and starts its part
+(``GraphSpec.nodes``, ``GraphSpec.clock``); the whole graph is checked, and sim_clock waits for all of it.
 """
 
 from __future__ import annotations
@@ -154,7 +157,7 @@ def local_launches(spec: GraphSpec, launches: Sequence[NodeLaunch]) -> list[Node
     if unknown:
         names = ", ".join(sorted({x.name for x in launches}))
         raise ConfigError(f"--nodes {','.join(unknown)}: not in this graph (its executables: {names}; "
-                                 "or a fully qualified name such as /finger/brake)")
+                          "or a fully qualified name such as /finger/brake)")
     local = [x for x in launches if spec.starts(x)]
     if not local:
         raise ConfigError("--nodes / --no-clock leave nothing to start on this host")
