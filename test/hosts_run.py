@@ -102,7 +102,13 @@ def probe(args: argparse.Namespace) -> dict[str, Any]:
     deadline = time.monotonic() + args.deadline
     last_command = 0.0
     try:
-        while time.monotonic() < deadline and not (first and time.monotonic() - first[0] >= args.seconds):
+        def acted() -> bool:  # every finger's controller publishes and left OPEN
+            return all(stamps.get(f"{ns}/{PROBED[1]}") and states.get(ns, "OPEN") != "OPEN" for ns in namespaces)
+
+        def enough() -> bool:
+            return bool(first) and time.monotonic() - first[0] >= args.seconds and (not args.until_acted or acted())
+
+        while time.monotonic() < deadline and not enough():
             executor.spin_once(timeout_sec=0.02)
             if commands and time.monotonic() - last_command > 0.2:  # the latest command wins: repeating is safe
                 last_command = time.monotonic()
@@ -128,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--name", default="hosts_probe")
     p.add_argument("--seconds", type=float, default=5.0)
     p.add_argument("--command", type=float)
+    p.add_argument("--until-acted", action="store_true",
+                   help="also wait (up to --deadline) until every controller publishes and has left OPEN")
     for q in (s, p):
         q.add_argument("--fingers", type=int, default=1)
         q.add_argument("--duration", type=float, default=0.3)
