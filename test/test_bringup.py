@@ -252,7 +252,8 @@ def test_a_split_realtime_hand_closes_with_its_controllers_in_another_bringup(ro
     out = tmp_path / "probe.json"
     try:
         probe = subprocess.run([sys.executable, str(ROOT / "test" / "hosts_run.py"), "probe", "--fingers", "2",
-                                "--seconds", "1", "--command", "20", "--until-acted", "--deadline", "120", "--out", str(out)],
+                                "--seconds", "1", "--command", "20", "--until-acted", "--deadline", "120",
+                                "--out", str(out)],
                                capture_output=True, text=True, timeout=180)
         assert probe.returncode == 0, probe.stderr
         assert plant.poll() is None and controllers.poll() is None
