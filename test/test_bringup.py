@@ -261,7 +261,9 @@ def test_a_split_realtime_hand_closes_with_its_controllers_in_another_bringup(ro
         stop_process(plant)
         stop_process(controllers)
     seen = json.loads(out.read_text())
+    heard = {topic: len(stamps) for topic, stamps in seen["stamps"].items()}
     for ns in ("/finger1", "/finger2"):
-        assert seen["stamps"].get(f"{ns}/fingertip/wrench") and seen["stamps"].get(f"{ns}/motor/command"), ns
+        assert seen["stamps"].get(f"{ns}/fingertip/wrench") and seen["stamps"].get(f"{ns}/motor/command"), (
+            f"{ns}: heard {heard}, states {seen['states']}, faults {seen['faults']}, {seen['window']:.1f} s")
         assert seen["states"].get(ns) in ("CLOSING", "SQUEEZING", "HOLDING", "FAULT"), seen["states"]
     assert plant.returncode == 0 and controllers.returncode == 0
