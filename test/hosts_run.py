@@ -7,7 +7,8 @@ after start-up) and every finger's last grasp state as JSON.
 
 ``probe``: a realtime listener: RELIABLE subscriptions to every finger's ``fingertip/wrench`` and
 ``motor/command``, keeping the header stamps it receives for ``--seconds`` after the first one; with
-``--command F`` it also sends the grasp command (the controllers close to F newtons). The stamps of a probe on the
+``--command F`` it also sends the grasp command once every finger's sensor is heard (the controllers close to F
+newtons). The stamps of a probe on the
 publisher's host against those of a probe on the other host give the messages lost between hosts.
 """
 
@@ -102,15 +103,19 @@ def probe(args: argparse.Namespace) -> dict[str, Any]:
     deadline = time.monotonic() + args.deadline
     last_command = 0.0
     try:
-        def acted() -> bool:  # every finger's controller publishes and left OPEN
-            return all(stamps.get(f"{ns}/{PROBED[1]}") and states.get(ns, "OPEN") != "OPEN" for ns in namespaces)
+        def plant_up() -> bool:  # every finger's sensor publishes: a command now meets a running plant
+            return all(stamps.get(f"{ns}/{PROBED[0]}") for ns in namespaces)
+
+        def acted() -> bool:  # ... and every finger's controller publishes and left OPEN
+            return plant_up() and all(stamps.get(f"{ns}/{PROBED[1]}") and states.get(ns, "OPEN") != "OPEN"
+                                      for ns in namespaces)
 
         def enough() -> bool:
             return bool(first) and time.monotonic() - first[0] >= args.seconds and (not args.until_acted or acted())
 
         while time.monotonic() < deadline and not enough():
             executor.spin_once(timeout_sec=0.02)
-            if commands and time.monotonic() - last_command > 0.2:  # the latest command wins: repeating is safe
+            if commands and plant_up() and time.monotonic() - last_command > 0.2:  # the latest wins: repeat
                 last_command = time.monotonic()
                 for pub in commands:
                     pub.publish(Float64(data=float(args.command)))
