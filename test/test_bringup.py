@@ -205,3 +205,65 @@ def test_demo_grasps_records_summarises_and_plots(ros_domain: int, tmp_path: Pat
         topics = {t.name: t.count for t in reader.summary().topics}
     assert topics["/finger/contact/wrench"] > 2000, "every lockstep step of the 2.15 s run is in the bag"
     assert "brake hold:" in out and "in-process reference: max force" in out, out
+
+
+@pytest.mark.slow
+def test_a_split_bringup_composed_and_recording_steps_as_one_graph(ros_domain: int, tmp_path: Path) -> None:
+    """Two bring-ups of one description (here on one machine; test_hosts.py puts them on two hosts): the plant
+    composed in one process, sim_clock, the controller and the recorder in the other; the recording holds every
+    step of every per-step topic, and both stop at --duration."""
+    bag = tmp_path / "bag"
+    common = [str(BIN / "prosthesis"), "bringup", "--record", str(bag), "--duration", "0.2"]
+    plant = subprocess.Popen([*common, "--composed", "--nodes", ",".join(names("plant"))],
+                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rest = subprocess.Popen([*common, "--nodes", "sim_clock,grasp_controller,bag_recorder"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        out_rest, _ = rest.communicate(timeout=180)
+        out_plant, _ = plant.communicate(timeout=60)
+    finally:
+        for proc in (plant, rest):
+            if proc.poll() is None:
+                stop_process(proc)
+    assert rest.returncode == 0 and plant.returncode == 0, out_rest + out_plant
+    assert "1 process(es)" in out_plant and "here: /finger/stepper_driver" in out_plant
+    from prosthesis_stack.bags.reader import open_bag
+    from prosthesis_stack.registry import step_topics
+
+    with open_bag(bag) as reader:
+        counts = {t.name: t.count for t in reader.summary().topics}
+    for topic in step_topics("plant", "controller"):
+        assert counts[f"/finger/{topic}"] == 201, f"{topic}: {counts.get(f'/finger/{topic}')} of 201 steps"
+
+
+@pytest.mark.slow
+def test_a_split_realtime_hand_closes_with_its_controllers_in_another_bringup(ros_domain: int,
+                                                                              tmp_path: Path) -> None:
+    """Realtime, two fingers: the plant nodes from one bring-up, the controllers from another (test_hosts.py
+    measures this between two hosts); a listener commands 20 N and both fingers leave OPEN (a FAULT on lost
+    motor steps, which an overloaded machine's late timers can cause, also says the controller acted)."""
+    import json
+
+    common = [str(BIN / "prosthesis"), "bringup", "--mode", "realtime", "--fingers", "2"]
+    plant = subprocess.Popen([*common, "--nodes", ",".join(names("plant"))], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    controllers = subprocess.Popen([*common, "--nodes", "grasp_controller"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
+    out = tmp_path / "probe.json"
+    try:
+        probe = subprocess.run([sys.executable, str(ROOT / "test" / "hosts_run.py"), "probe", "--fingers", "2",
+                                "--seconds", "1", "--command", "20", "--until-acted", "--deadline", "120",
+                                "--out", str(out)],
+                               capture_output=True, text=True, timeout=180)
+        assert probe.returncode == 0, probe.stderr
+        assert plant.poll() is None and controllers.poll() is None
+    finally:
+        stop_process(plant)
+        stop_process(controllers)
+    seen = json.loads(out.read_text())
+    heard = {topic: len(stamps) for topic, stamps in seen["stamps"].items()}
+    for ns in ("/finger1", "/finger2"):
+        assert seen["stamps"].get(f"{ns}/fingertip/wrench") and seen["stamps"].get(f"{ns}/motor/command"), (
+            f"{ns}: heard {heard}, states {seen['states']}, faults {seen['faults']}, {seen['window']:.1f} s")
+        assert seen["states"].get(ns) in ("CLOSING", "SQUEEZING", "HOLDING", "FAULT"), seen["states"]
+    assert plant.returncode == 0 and controllers.returncode == 0

@@ -5,6 +5,9 @@ runs a hand of five namespaced fingers (``/finger1`` … ``/finger5``); ``--no-c
 external controller on ``motor/command``, ``motor/enable`` and ``brake/command``. DDS stays on loopback unless
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is set by the user.
 
+Several machines: every host runs the same description with ``--nodes`` (and ``--no-clock``) naming its part;
+sim_clock, wherever it runs, waits for every node of the description (README, "Several machines").
+
 A node whose process dies does not take the others down: ``--on-exit`` chooses, per node, to continue without it
 (default), respawn it (``--respawn``) or shut everything down (:mod:`prosthesis_stack.supervisor`). Exit code 0
 when nothing died, 1 when a node's process exited on its own (a summary on stderr says which, how and how often it
@@ -24,6 +27,8 @@ from prosthesis_base.errors import ConfigError, ParameterError
 from prosthesis_stack.graph import Graph, GraphSpec
 from prosthesis_stack.supervisor import ExitPolicy, Supervisor, policies, supervised
 
+END_PATIENCE = 15.0  # wall s the participants get to finish the last step of --duration before the bring-up stops
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
@@ -31,6 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--namespace", default="/finger", help="finger namespace (default /finger)")
     parser.add_argument("--fingers", type=int, default=1, help="number of fingers (namespaces NS1..NSn if > 1)")
     parser.add_argument("--no-controller", action="store_true", help="plant only: bring your own controller")
+    parser.add_argument("--nodes", action="append", default=[], metavar="NAME[,NAME...]",
+                        help="start only these executables of the graph described (default: all), e.g. "
+                             "stepper_driver,brake or /finger2/grasp_controller; the rest run on other hosts, given "
+                             "the same description; repeatable (README, Several machines)")
+    parser.add_argument("--no-clock", action="store_true",
+                        help="lockstep: sim_clock runs on another host (it waits for every node of the graph)")
     parser.add_argument("--participant", action="append", default=[], metavar="FQN",
                         help="lockstep: also wait each step for this node's /lockstep/done (your controller, "
                              "e.g. /my_controller; docs/own_controller.md); repeatable")
@@ -94,9 +105,15 @@ def spec_from_args(args: argparse.Namespace) -> GraphSpec:
         extra_participants=["/" + name.strip("/") for name in args.participant],
         overrides=parse_overrides(args.set), step=args.step, real_time_factor=args.real_time_factor,
         end_time=args.duration if args.mode == "lockstep" else 0.0, record=args.record, storage=args.storage,
-        log_dir=args.log_dir,
+        log_dir=args.log_dir, nodes=selected_nodes(args.nodes), clock=not args.no_clock,
     )
     return supervised(spec) if spec.mode == "lockstep" else spec
+
+
+def selected_nodes(items: list[str]) -> list[str] | None:
+    """``--nodes a,b --nodes c`` → ``["a", "b", "c"]``; none given → None (the whole graph)."""
+    names = [name.strip() for item in items for name in item.split(",") if name.strip()]
+    return names or None
 
 
 class StopRequested(Exception):  # noqa: N818 - a signal, not an error
@@ -125,7 +142,7 @@ def run(args: argparse.Namespace) -> int:
                                 log=_say)
         graph.start()
         print(f"prosthesis bringup: {len(graph.processes)} process(es), {spec.mode}, fingers "
-              f"{' '.join(spec.namespaces())}" + (f", recording {spec.record}" if spec.record else "")
+              f"{' '.join(spec.namespaces())}" + _part(graph) + (f", recording {spec.record}" if spec.record else "")
               + "; Ctrl-C to stop", flush=True)
         _wait(supervisor, monitor, spec, args.duration)
     except StopRequested:
@@ -142,6 +159,13 @@ def run(args: argparse.Namespace) -> int:
     return 1
 
 
+def _part(graph: Graph) -> str:
+    """`` (nodes here: ...)`` when this bring-up starts part of the graph."""
+    if not graph.spec.split:
+        return ""
+    return f" (here: {', '.join(x.fqn for x in graph.local)}; the rest on other hosts)"
+
+
 def _say(line: str) -> None:
     print(f"prosthesis bringup: {line}", file=sys.stderr, flush=True)
 
@@ -150,9 +174,13 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
     """Until a stop signal, the duration (sim time in lockstep, wall time in realtime), a ``shutdown`` policy, or
     no process left to run."""
     deadline = time.monotonic() + duration if spec.mode == "realtime" and duration > 0 else None
+    reached: float | None = None  # when /clock reached the duration
     while supervisor.poll():
         if spec.mode == "lockstep" and duration > 0 and monitor.now >= duration - 1e-9:
-            return
+            reached = time.monotonic() if reached is None else reached
+            # every participant (a recorder on any host) finished the last step, or it will not any more
+            if monitor.finished or time.monotonic() - reached > END_PATIENCE:
+                return
         if deadline is not None and time.monotonic() >= deadline:
             return
         monitor.spin_once(0.05)
@@ -160,8 +188,8 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
 
 class _GraphMonitor:
     """The bring-up's own node: tells sim_clock of exits (``/lockstep/exited``), keeps every parameter change the
-    nodes accept (``/parameter_events``) for a respawn, and with ``follow_clock`` follows /clock (``--duration``;
-    1 kHz of callbacks otherwise spent for nothing)."""
+    nodes accept (``/parameter_events``) for a respawn, and with ``follow_clock`` follows /clock and sim_clock's
+    ``/lockstep/finished`` (``--duration``; 1 kHz of callbacks otherwise spent for nothing)."""
 
     def __init__(self, follow_clock: bool) -> None:
         import rclpy
@@ -169,9 +197,10 @@ class _GraphMonitor:
         from rclpy.context import Context
         from rclpy.qos import qos_profile_parameter_events
         from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import TimeReference
         from std_msgs.msg import String
 
-        from prosthesis_base.ros.lockstep import EXITED_TOPIC
+        from prosthesis_base.ros.lockstep import EXITED_TOPIC, FINISHED_TOPIC, LATCHED_QOS
         from prosthesis_base.ros.runtime import make_executor
         from prosthesis_stack.nodes.sim_clock import EXIT_NOTICE_QOS
 
@@ -182,8 +211,10 @@ class _GraphMonitor:
         self._changes: dict[str, dict[str, Any]] = {}
         self._string = String
         self._exited = self._node.create_publisher(String, EXITED_TOPIC, EXIT_NOTICE_QOS)
+        self.finished = False
         if follow_clock:
             self._node.create_subscription(Clock, "/clock", self._on_clock, 10)
+            self._node.create_subscription(TimeReference, FINISHED_TOPIC, self._on_finished, LATCHED_QOS)
         self._node.create_subscription(ParameterEvent, "/parameter_events", self._on_parameters,
                                        qos_profile_parameter_events)
         self._executor = make_executor(self._context)
@@ -201,6 +232,9 @@ class _GraphMonitor:
         for p in event.changed_parameters:
             value = parameter_value_to_python(p.value)
             values[p.name] = list(value) if not isinstance(value, (str, bytes, bool, int, float)) else value
+
+    def _on_finished(self, msg: Any) -> None:
+        self.finished = True
 
     def notify_exit(self, fqn: str) -> None:
         self._exited.publish(self._string(data=fqn))
