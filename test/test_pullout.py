@@ -1,6 +1,8 @@
 """Pull-out torque-speed curve (`prosthesis design pullout`): the dynamic stepper model against the analytic limits.
 
-A coarse grid (two speeds below the corner speed, two above, a 0.2 s load ramp) keeps this to about a second.
+A coarse grid (two speeds below the corner speed, two between it and the speed where the analytic limit carries no
+load, a 0.2 s load ramp) keeps this to about a second. The corner is where the current loop runs out of voltage at
+the pull-out load angle (the presets' choppers feed no back-EMF forward, so the current already falls below it).
 """
 
 from __future__ import annotations
@@ -12,18 +14,28 @@ from pathlib import Path
 import pytest
 
 from prosthesis_sim.design import pullout
-from prosthesis_sim.models.stepper import stepper_preset, voltage_limited_current
+from prosthesis_sim.models.linear import current_lag, electrical_damping
+from prosthesis_sim.models.stepper import (
+    pullout_load_angle,
+    regulated_current,
+    regulator_saturates,
+    stepper_preset,
+    voltage_limited_current,
+)
 from prosthesis_stack.cli.main import main
 
-CORNER_FRACTIONS = (0.3, 0.7, 1.2, 1.45)
+CORNER_FRACTIONS = (0.3, 0.7)  #: speeds below the corner, as fractions of it
+ABOVE_FRACTIONS = (0.25, 0.5)  #: speeds above it, as fractions of the way to the zero-torque speed
 RAMP_TIME = 0.2
 
 
 @pytest.fixture(scope="module", params=pullout.PRESETS)
 def curve(request: pytest.FixtureRequest) -> pullout.PulloutCurve:
-    motor, driver = stepper_preset(request.param)
-    corner = pullout.corner_speed(motor, driver)
-    return pullout.curve(request.param, ramp_time=RAMP_TIME, speeds=[f * corner for f in CORNER_FRACTIONS])
+    motor, driver = pullout.motor_alone(request.param)
+    corner, top = pullout.corner_speed(motor, driver), pullout.zero_torque_speed(motor, driver)
+    assert corner < top, "both presets' loops run out of voltage while the motor still carries a load"
+    speeds = [f * corner for f in CORNER_FRACTIONS] + [corner + f * (top - corner) for f in ABOVE_FRACTIONS]
+    return pullout.curve(request.param, ramp_time=RAMP_TIME, speeds=speeds)
 
 
 def below(c: pullout.PulloutCurve) -> list[pullout.PulloutPoint]:
@@ -34,13 +46,19 @@ def above(c: pullout.PulloutCurve) -> list[pullout.PulloutPoint]:
     return [p for p in c.points if p.speed > c.corner_speed]
 
 
-def test_corner_speed_is_where_the_supply_stops_driving_the_current_limit() -> None:
+def test_corner_speed_is_where_the_current_loop_runs_out_of_supply_voltage() -> None:
     for preset in pullout.PRESETS:
         motor, driver = stepper_preset(preset)
         corner = pullout.corner_speed(motor, driver)
-        assert voltage_limited_current(motor, driver, corner) == pytest.approx(driver.current_limit, rel=1e-9)
-        assert voltage_limited_current(motor, driver, 1.02 * corner) < driver.current_limit, (
-            "above the corner the back-EMF and the reactance use up the supply: less current")
+
+        def saturates(w: float) -> bool:
+            return regulator_saturates(motor, driver, w, pullout_load_angle(motor, driver, w))
+
+        assert not saturates(0.98 * corner) and saturates(1.02 * corner), (
+            "above the corner the back-EMF and the reactance need more than the supply: the clamp cuts in")
+        assert voltage_limited_current(motor, driver, corner) < driver.current_limit, (
+            "the loop reaches further than the in-phase formula: at the pull-out angle its current leads the "
+            "back-EMF, and the reactance's voltage partly cancels it")
 
 
 def test_below_the_corner_speed_the_motor_pulls_out_at_the_analytic_limit(curve: pullout.PulloutCurve) -> None:
@@ -72,11 +90,18 @@ def test_phase_current_at_pullout_is_the_limit_below_the_corner_and_at_least_the
     m, d = curve.motor, curve.driver
     limit = d.current_limit
     for p in below(curve):
-        lag = m.rotor_teeth * p.speed * d.current_loop_time_constant  # electrical frequency x current-loop lag
-        assert p.current_amplitude == pytest.approx(limit / math.hypot(1.0, lag), rel=0.01), (
-            "below the corner the chopper has the voltage for its current; only its first-order loop lags")
+        loop = regulated_current(m, d, p.speed, pullout_load_angle(m, d, p.speed))
+        lag = m.rotor_teeth * p.speed * current_lag(m, d)  # electrical frequency x current-loop lag
+        drag = electrical_damping(m, d) * p.speed / (1.0 + lag * lag)  # D_e w at the electrical frequency
+        assert m.torque_constant * loop.imag == pytest.approx(
+            m.torque_constant * limit / math.hypot(1.0, lag) - drag, rel=1e-9), (
+            "at the pull-out angle the torque is the lagging loop's Km I / |1 + j Nr w tau'| less the electrical "
+            "damping of the back-EMF it does not feed forward")
+        assert p.current_amplitude == pytest.approx(abs(loop), rel=0.01), (
+            "below the corner the chopper has the voltage for its current: its first-order loop lags, and the "
+            "back-EMF it does not feed forward takes its share")
     for p in above(curve):
-        assert p.analytic_current <= p.current_amplitude < limit, (
+        assert p.in_phase_current <= p.current_amplitude < limit, (
             f"{curve.preset} at {p.speed:.1f} rad/s: the supply drives less than the limit, but at least what the "
             "single-phase formula allows with the current in phase with the back-EMF")
 

@@ -5,25 +5,31 @@ torque at which it falls out of step is its pull-out torque at that speed (REFER
 runs out of voltage: the phase current it can force falls, and so does the torque.
 
 Dynamic curve. For each rotor speed ``omega`` on a grid, :class:`StepperDrive` (the plant's motor model, averaged
-chopper) is commanded at that speed (the driver's ``max_speed`` raised to it), runs unloaded through its
-acceleration ramp and ``settle_time``, and then meets an external load torque rising linearly from zero to
-``load_top = 1.1 Km I_limit + T_detent`` (above anything the motor can carry) over ``ramp_time``. The pull-out
-torque is the load at the first macro step that reports lost steps; ``inf`` if the motor carried the whole ramp,
-zero if it fell out of step before the load began. The phase current amplitude ``sqrt(i_a^2 + i_b^2)`` (the two
-phases are in quadrature, so this is the amplitude at every instant) is averaged over the 20 ms before the loss,
-i.e. near the pull-out load angle, where the current is in phase with the back-EMF.
+chopper, the preset's back-EMF feed-forward, an ideal gear: the curve is the motor's) is commanded at that speed (the
+driver's ``max_speed`` raised to it), runs unloaded through its acceleration ramp and ``settle_time``, and then
+meets an external load torque rising linearly from zero to ``load_top = 1.1 Km I_limit + T_detent`` (above anything
+the motor can carry) over ``ramp_time``. The pull-out torque is the load at the first macro step that reports lost
+steps; ``inf`` if the motor carried the whole ramp, zero if it fell out of step before the load began. The phase
+current amplitude ``sqrt(i_a^2 + i_b^2)`` is averaged over the 20 ms before the loss, near the pull-out load angle.
+The ramp makes the dynamic figure a little high (the load grows while the rotor slips its first step): 10 mN*m at
+a 0.2 s ramp for the 17HS4401, 2 mN*m at 1.5 s.
 
-Analytic limit (single phase, the chopper's voltage limit): with the current in phase with the back-EMF (load angle
-pi/2) the supply ``V`` drives at most the amplitude ``I`` of
-``V = sqrt((I R + Km omega)^2 + (Nr omega L I)^2)`` (:func:`voltage_limited_current`, clamped to the current
-limit), and the shaft carries ``Km I`` (:func:`holding_torque` at pi/2) less viscous ``D omega`` and Coulomb
-friction. Below the corner speed (where that current first falls below the limit) it is the current-limited torque;
-above, it is a lower bound, for two reasons the single-phase formula leaves out: the averaged chopper clamps each
-phase voltage at ``+-V`` separately, so the voltage flattens towards a square wave whose fundamental reaches
-``4 V / pi``; and the current may lag the back-EMF. The current phasor that maximises the torque under
-``|E + Z I| <= 4 V / pi`` (``Z = R + j Nr omega L``) gives ``I cos(phi) = (4 V |Z| / pi - E R) / |Z|^2``,
-clamped to the current limit: the upper bound :func:`square_wave_current_bound`. The dynamic curve lies between
-the two bounds to within the detent torque amplitude, which both ignore (``test/test_pullout.py``).
+Analytic limit: the current loop at constant speed (:func:`regulated_current`). The averaged regulator
+``v = (R + L/tau) i_ref - (L/tau) i + c E`` against the phase ``v = (R + j Nr omega L) i + E`` settles, in the
+rotor frame, to a current that lags its reference by ``atan(Nr omega L / (R + L/tau))`` and loses
+``(1 - c) E / (R + L/tau + j Nr omega L)`` to the back-EMF the chopper does not feed forward (``c = 0`` for both
+presets: the electrical damping); once the regulator asks for more than the supply, the clamp passes only its
+describing function's share of the fundamental. The largest torque-axis current over the load angle
+(:func:`pullout_current`, at :func:`pullout_load_angle`, beyond pi/2 by the loop's lag) times ``Km``, less viscous
+``D omega`` and Coulomb friction, is the analytic limit; the corner speed is where the regulator's voltage at that
+angle reaches the supply. Below the corner the dynamic curve follows it to within the ramp's bias and the detent
+(which the limit leaves out); above it as well, the clamp's harmonics aside (``test/test_pullout.py``).
+
+Upper bound: the current phasor that maximises the torque under ``|E + Z I| <= 4 V / pi`` (a square wave's
+fundamental, ``Z = R + j Nr omega L``), whatever the regulator: ``I cos(phi) = (4 V |Z| / pi - E R) / |Z|^2``,
+clamped to the current limit (:func:`square_wave_current_bound`). The in-phase formula of REFERENCE §3,
+``V = sqrt((I R + Km omega)^2 + (Nr omega L I)^2)`` (:func:`voltage_limited_current`, the current in phase with
+the back-EMF), is a lower bound on the current amplitude above the corner.
 """
 
 from __future__ import annotations
@@ -39,11 +45,14 @@ import numpy as np
 
 from prosthesis_base.params import replace
 from prosthesis_sim.models.driver import DriverParams
-from prosthesis_sim.models.linear import electrical_damping
 from prosthesis_sim.models.stepper import (
     StepperDrive,
     StepperParams,
     holding_torque,
+    pullout_current,
+    pullout_load_angle,
+    regulated_current,
+    regulator_saturates,
     stepper_preset,
     voltage_limited_current,
 )
@@ -53,6 +62,7 @@ PULLOUT_LOAD_ANGLE = -0.5 * math.pi  #: electrical load angle of the largest tor
 MACRO_STEP = 1e-3  #: [s]
 LOAD_TOP_FACTOR = 1.1  #: the load ramp ends at this times Km I_limit, plus the detent amplitude
 SPEED_SPAN = (0.03, 1.1)  #: speed grid as fractions of the no-current speed V / Km
+TOP_MARGIN = 1.05  #: the speed grid ends this far beyond the analytic zero-torque speed
 SQUARE_WAVE_FUNDAMENTAL = 4.0 / math.pi  #: fundamental of a +-1 square wave
 CURRENT_WINDOW = 20  #: macro steps before the loss of steps over which the current amplitude is averaged
 
@@ -65,9 +75,10 @@ class PulloutPoint:
     step_rate: float  #: full steps per second
     pullout_torque: float  #: external load at which the dynamic model lost steps [N*m] (inf: carried the ramp)
     current_amplitude: float  #: mean sqrt(i_a^2 + i_b^2) over the 20 ms before the loss [A] (NaN: lost unloaded)
-    analytic_current: float  #: :func:`voltage_limited_current` [A]
-    analytic_torque: float  #: Km I - D omega - T_coulomb with the analytic current [N*m] (lower bound)
-    upper_bound: float  #: the same with :func:`square_wave_current_bound` [N*m]
+    analytic_current: float  #: amplitude of :func:`regulated_current` at :func:`pullout_load_angle` [A]
+    in_phase_current: float  #: :func:`voltage_limited_current`: the current in phase with the back-EMF [A]
+    analytic_torque: float  #: Km pullout_current - D omega - T_coulomb: the analytic pull-out limit [N*m]
+    upper_bound: float  #: Km square_wave_current_bound - D omega - T_coulomb [N*m]
 
 
 @dataclass(frozen=True)
@@ -81,20 +92,27 @@ class PulloutCurve:
 
     @property
     def corner_speed(self) -> float:
-        """Highest rotor speed at which the supply still drives the full current limit [rad/s]."""
+        """Highest rotor speed at which the current loop still has the voltage for its reference at pull-out [rad/s]."""
         return corner_speed(self.motor, self.driver)
 
 
 def friction_torque(motor: StepperParams, driver: DriverParams, omega: float) -> float:
-    """The motor's own loss torque at speed ``omega`` [N*m]: viscous ``D omega``, the chopper's electrical damping
-    (:func:`prosthesis_sim.models.linear.electrical_damping`, zero with full back-EMF feed-forward) and Coulomb
-    friction."""
-    return (motor.viscous_friction + electrical_damping(motor, driver)) * abs(omega) + motor.coulomb_friction
+    """The motor's own mechanical loss torque at speed ``omega`` [N*m]: viscous ``D omega`` and Coulomb friction.
+    (The chopper's electrical damping is not a friction here: :func:`regulated_current` carries it, as the current
+    the uncompensated back-EMF takes from the loop.)"""
+    del driver
+    return motor.viscous_friction * abs(omega) + motor.coulomb_friction
 
 
 def pullout_torque_limit(motor: StepperParams, driver: DriverParams, current: float, omega: float) -> float:
-    """External load the motor carries at the pull-out load angle with phase current ``current`` [N*m]."""
+    """External load the motor carries with torque-axis current ``current`` at speed ``omega`` [N*m]."""
     return holding_torque(motor, current, PULLOUT_LOAD_ANGLE) - friction_torque(motor, driver, omega)
+
+
+def analytic_pullout_torque(motor: StepperParams, driver: DriverParams, omega: float) -> float:
+    """The analytic pull-out limit [N*m]: ``Km`` times :func:`pullout_current` (the current loop's largest
+    torque-axis current at speed ``omega``) less viscous and Coulomb friction."""
+    return pullout_torque_limit(motor, driver, pullout_current(motor, driver, omega), omega)
 
 
 def square_wave_current_bound(motor: StepperParams, driver: DriverParams, omega: float) -> float:
@@ -107,11 +125,32 @@ def square_wave_current_bound(motor: StepperParams, driver: DriverParams, omega:
 
 
 def corner_speed(motor: StepperParams, driver: DriverParams) -> float:
-    """Highest speed at which :func:`voltage_limited_current` still equals the current limit [rad/s] (bisection)."""
-    lo, hi = 0.0, driver.supply_voltage / motor.torque_constant
+    """Highest speed at which the current loop's regulator voltage at the pull-out load angle stays within the
+    supply [rad/s] (bisection; :func:`regulator_saturates`): below it the loop sets the current (lagging, less the
+    back-EMF's share), above it the supply clamp does. ``inf`` if it never saturates before ``2 V / Km``."""
+    def saturates(w: float) -> bool:
+        return regulator_saturates(motor, driver, w, pullout_load_angle(motor, driver, w))
+
+    lo, hi = 0.0, 2.0 * driver.supply_voltage / motor.torque_constant
+    if not saturates(hi):
+        return math.inf
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if voltage_limited_current(motor, driver, mid) >= driver.current_limit:
+        if saturates(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+def zero_torque_speed(motor: StepperParams, driver: DriverParams) -> float:
+    """Speed above which the analytic pull-out limit carries no load [rad/s] (bisection up to ``2 V / Km``)."""
+    lo, hi = 0.0, 2.0 * driver.supply_voltage / motor.torque_constant
+    if analytic_pullout_torque(motor, driver, hi) > 0.0:
+        return hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if analytic_pullout_torque(motor, driver, mid) > 0.0:
             lo = mid
         else:
             hi = mid
@@ -136,34 +175,34 @@ def measure_point(motor: StepperParams, driver: DriverParams, omega: float, ramp
             pullout = load
             break
         amplitudes.append(math.hypot(state.i_a, state.i_b))
-    analytic = voltage_limited_current(motor, drv, omega)
     return PulloutPoint(
         speed=omega, step_rate=omega / motor.full_step, pullout_torque=pullout,
         current_amplitude=sum(amplitudes) / len(amplitudes) if pullout > 0.0 else math.nan,
-        analytic_current=analytic, analytic_torque=pullout_torque_limit(motor, drv, analytic, omega),
+        analytic_current=abs(regulated_current(motor, drv, omega, pullout_load_angle(motor, drv, omega))),
+        in_phase_current=voltage_limited_current(motor, drv, omega),
+        analytic_torque=analytic_pullout_torque(motor, drv, omega),
         upper_bound=pullout_torque_limit(motor, drv, square_wave_current_bound(motor, drv, omega), omega))
+
+
+def motor_alone(preset: str) -> tuple[StepperParams, DriverParams]:
+    """A motor preset with an ideal gear (``gear_efficiency`` 1): the curve of the motor, not of its gearhead."""
+    motor, driver = stepper_preset(preset)
+    return replace(motor, gear_efficiency=1.0, gear_backdrive_efficiency=1.0), driver
 
 
 def speed_grid(motor: StepperParams, driver: DriverParams, points: int) -> list[float]:
     """``points`` speeds from 3 % of the no-current speed ``V / Km`` (where the back-EMF alone uses the supply) to
-    110 % of it, or to the speed where even the upper bound no longer carries the motor's own friction."""
-    top = SPEED_SPAN[1] * driver.supply_voltage / motor.torque_constant
-    lo, hi = 0.0, top
-    if pullout_torque_limit(motor, driver, square_wave_current_bound(motor, driver, hi), hi) < 0.0:
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            if pullout_torque_limit(motor, driver, square_wave_current_bound(motor, driver, mid), mid) >= 0.0:
-                lo = mid
-            else:
-                hi = mid
-        top = hi
+    110 % of it, or to 5 % beyond the speed where the analytic limit no longer carries the motor's own friction."""
+    top = min(SPEED_SPAN[1] * driver.supply_voltage / motor.torque_constant,
+              TOP_MARGIN * zero_torque_speed(motor, driver))
     return [float(w) for w in np.linspace(SPEED_SPAN[0] * driver.supply_voltage / motor.torque_constant, top, points)]
 
 
 def curve(preset: str, points: int = 16, ramp_time: float = 0.5, speeds: Sequence[float] | None = None
           ) -> PulloutCurve:
-    """The dynamic pull-out curve of a motor preset (``config/motor_<preset>.yaml``)."""
-    motor, driver = stepper_preset(preset)
+    """The dynamic pull-out curve of a motor preset (``config/motor_<preset>.yaml``), the motor alone: the load acts
+    on its shaft through an ideal gear (the design sweep applies the gear's efficiency itself)."""
+    motor, driver = motor_alone(preset)
     grid = list(speeds) if speeds is not None else speed_grid(motor, driver, points)
     return PulloutCurve(preset, motor, driver, tuple(measure_point(motor, driver, w, ramp_time) for w in grid))
 
@@ -195,9 +234,8 @@ def report(c: PulloutCurve) -> list[str]:
     if below:
         worst = max(abs(p.pullout_torque - p.analytic_torque) for p in below)
         lines.append(f"below the corner speed the dynamic pull-out torque is within {worst * 1e3:.1f} mN*m of the "
-                     f"analytic limit (detent amplitude {m.detent_torque * 1e3:g} mN*m); above it the analytic limit "
-                     "(current in phase with the back-EMF) is a lower bound, the square-wave lagging-current bound "
-                     "an upper one")
+                     f"analytic current-loop limit (detent amplitude {m.detent_torque * 1e3:g} mN*m); above it the "
+                     "supply clamps the regulator, and the square-wave bound is an upper one")
     return lines
 
 
@@ -215,15 +253,16 @@ def plot(path: Path, curves: Sequence[PulloutCurve]) -> None:
         top, bottom = axes[0, col], axes[1, col]
         fine = np.linspace(0.0, float(w.max()), 300)
         d = c.driver
-        analytic = [max(0.0, pullout_torque_limit(m, d, voltage_limited_current(m, d, x), x)) for x in fine]
+        analytic = [max(0.0, analytic_pullout_torque(m, d, x)) for x in fine]
         upper = [max(0.0, pullout_torque_limit(m, d, square_wave_current_bound(m, d, x), x)) for x in fine]
-        top.plot(fine, analytic, "b-", label="analytic limit (current in phase with back-EMF)")
+        top.plot(fine, analytic, "b-", label="analytic limit (current loop at speed)")
         top.plot(fine, upper, "b:", label="square-wave, lagging-current bound")
         finite = np.isfinite(dyn)
         top.plot(w[finite], dyn[finite], "ko", label="dynamic model: lost steps")
         if (~finite).any():
             top.plot(w[~finite], np.zeros(int((~finite).sum())), "k^", label="carried the whole ramp")
-        top.axvline(c.corner_speed, color="tab:gray", ls="--", lw=1, label=f"corner {c.corner_speed:.0f} rad/s")
+        if math.isfinite(c.corner_speed):
+            top.axvline(c.corner_speed, color="tab:gray", ls="--", lw=1, label=f"corner {c.corner_speed:.0f} rad/s")
         top.set_ylabel("pull-out load torque [N*m]")
         top.set_title(f"{c.preset}: {c.driver.supply_voltage:g} V, {c.driver.current_limit:g} A")
         sec = top.secondary_xaxis("top", functions=(lambda x, fs=m.full_step: x / fs,
@@ -232,8 +271,10 @@ def plot(path: Path, curves: Sequence[PulloutCurve]) -> None:
         top.grid(True, alpha=0.3)
         top.legend(fontsize=7)
         top.set_ylim(bottom=0)
-        bottom.plot(fine, [voltage_limited_current(m, c.driver, x) for x in fine], "b-",
-                    label="voltage_limited_current")
+        bottom.plot(fine, [abs(regulated_current(m, d, x, pullout_load_angle(m, d, x))) for x in fine], "b-",
+                    label="current loop at the pull-out angle")
+        bottom.plot(fine, [voltage_limited_current(m, d, x) for x in fine], "b:",
+                    label="in phase with the back-EMF (voltage_limited_current)")
         bottom.plot(w, [p.current_amplitude for p in c.points], "ko", label="dynamic model, at pull-out")
         bottom.set_xlabel("rotor speed [rad/s]")
         bottom.set_ylabel("phase current amplitude [A]")
@@ -248,7 +289,8 @@ def plot(path: Path, curves: Sequence[PulloutCurve]) -> None:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--output", type=Path, default=Path("runs/design_pullout.png"), help="PNG to write")
-    parser.add_argument("--presets", nargs="+", default=list(PRESETS), help="motor presets (default: %(default)s)")
+    parser.add_argument("--presets", nargs="+", default=list(PRESETS), dest="motor_presets",
+                        help="motor presets (default: %(default)s)")
     parser.add_argument("--points", type=int, default=16, help="speeds per preset (default 16)")
     parser.add_argument("--ramp-time", type=float, default=0.5, help="load ramp duration [s] (default 0.5)")
 
@@ -259,7 +301,7 @@ def run(args: argparse.Namespace) -> int:
     if args.points < 2 or not args.ramp_time > 0.0:
         print("prosthesis design pullout: --points must be >= 2 and --ramp-time > 0", file=sys.stderr)
         return 2
-    curves = [curve(p, args.points, args.ramp_time) for p in args.presets]
+    curves = [curve(p, args.points, args.ramp_time) for p in args.motor_presets]
     for c in curves:
         for line in report(c):
             print(line)

@@ -217,6 +217,137 @@ def voltage_limited_current(motor: StepperParams, driver: DriverParams, omega: f
     return min(i, driver.current_limit)
 
 
+# ------------------------------------------------------------------ the current loop at constant speed (analytic)
+#: root-finding steps (and bracket width) of the clamp's describing-function gain; golden-section steps of the
+#: pull-out load angle (bracket 1e-5 rad: the torque is flat at its maximum)
+_GAIN_ITERATIONS = 60
+_GAIN_TOLERANCE = 1e-12
+_ANGLE_ITERATIONS = 26
+_GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
+
+
+def clamp_gain(amplitude: float, limit: float) -> float:
+    """Describing function of the supply clamp: the fundamental of a sinusoid of ``amplitude`` clipped to
+    ``+-limit``, over ``amplitude`` (1 unclipped; tends to ``4 limit / (pi amplitude)`` for a square wave)."""
+    if amplitude <= limit:
+        return 1.0
+    r = limit / amplitude
+    return (2.0 / math.pi) * (math.asin(r) + r * math.sqrt(1.0 - r * r))
+
+
+class _Loop:
+    """The averaged current loop at one constant rotor speed (:func:`regulated_current`), constants precomputed."""
+
+    def __init__(self, motor: StepperParams, driver: DriverParams, omega: float) -> None:
+        tau = driver.current_loop_time_constant
+        self.r, self.l_tau = motor.phase_resistance, motor.phase_inductance / tau
+        self.gain_r = self.r + self.l_tau
+        self.reactance = motor.rotor_teeth * abs(omega) * motor.phase_inductance
+        self.c = driver.back_emf_compensation
+        self.emf = 1j * motor.torque_constant * abs(omega)
+        self.current, self.supply, self.dc = driver.current_limit, driver.supply_voltage, omega == 0.0
+
+    def phasors(self, load_angle: float, gain: float) -> tuple[complex, complex]:
+        """Steady current and raw regulator voltage when the clamp passes ``gain`` of the fundamental."""
+        i_ref = self.current * complex(math.cos(load_angle), -math.sin(load_angle))
+        i = (gain * self.gain_r * i_ref + (gain * self.c - 1.0) * self.emf) / complex(
+            self.r + gain * self.l_tau, self.reactance)
+        return i, self.gain_r * i_ref - self.l_tau * i + self.c * self.emf
+
+    def saturates(self, load_angle: float) -> bool:
+        return abs(self.phasors(load_angle, 1.0)[1]) > self.supply
+
+    def settle(self, load_angle: float) -> complex:
+        """The current phasor with the clamp's gain consistent with the regulator voltage."""
+        i, v = self.phasors(load_angle, 1.0)
+        vs = self.supply
+        if abs(v) <= vs:
+            return i
+        if self.dc:  # direct currents, v = R i: the clamp scales them (no wave to clip)
+            return i * (vs / abs(v))
+
+        def excess(gain: float) -> float:  # falls from > 0 at gain 0 through zero to < 0 at gain 1
+            return clamp_gain(abs(self.phasors(load_angle, gain)[1]), vs) - gain
+
+        lo, hi, f_lo, f_hi = 0.0, 1.0, excess(0.0), excess(1.0)
+        mid, side = 1.0, 0
+        for _ in range(_GAIN_ITERATIONS):  # regula falsi, Illinois variant
+            mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            f_mid = excess(mid)
+            if f_mid == 0.0 or hi - lo < _GAIN_TOLERANCE:
+                break
+            if f_mid > 0.0:
+                lo, f_lo = mid, f_mid
+                f_hi = 0.5 * f_hi if side == 1 else f_hi
+                side = 1
+            else:
+                hi, f_hi = mid, f_mid
+                f_lo = 0.5 * f_lo if side == -1 else f_lo
+                side = -1
+        return self.phasors(load_angle, mid)[0]
+
+    def unclamped_pullout_angle(self) -> float:
+        return -0.5 * math.pi - math.atan2(self.reactance, self.gain_r)
+
+    def pullout_angle(self) -> float:
+        unclamped = self.unclamped_pullout_angle()
+        if not self.saturates(unclamped):
+            return unclamped
+        lo, hi = -math.pi, 0.0
+        a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+        fa, fb = self.settle(a).imag, self.settle(b).imag
+        for _ in range(_ANGLE_ITERATIONS):
+            if fa > fb:
+                hi, b, fb = b, a, fa
+                a = hi - _GOLDEN * (hi - lo)
+                fa = self.settle(a).imag
+            else:
+                lo, a, fa = a, b, fb
+                b = lo + _GOLDEN * (hi - lo)
+                fb = self.settle(b).imag
+        return 0.5 * (lo + hi)
+
+
+def regulated_current(motor: StepperParams, driver: DriverParams, omega: float, load_angle: float) -> complex:
+    """Phase-current phasor [A] the averaged current loop (:func:`regulator_voltages`) settles to while the
+    command turns at constant rotor speed ``omega`` with the rotor at electrical ``load_angle`` from it.
+
+    Rotor frame: real part along the magnet's flux (d axis), imaginary part along the torque axis (q axis), so
+    the mean electromagnetic torque is ``Km Im(i)`` and ``|i|`` the phase-current amplitude. With back-EMF
+    ``E = j Km omega``, reference ``I e^(-j load_angle)`` and feed-forward fraction ``c``, the regulator
+    ``v = (R + L/tau) i_ref - (L/tau) i + c E`` drives the phase ``v = (R + j Nr omega L) i + E``; the supply
+    clamps each phase at ``+-V``, which passes the fraction :func:`clamp_gain` of the fundamental (harmonics
+    neglected). So ``i = (k (R + L/tau) i_ref + (k c - 1) E) / (R + k L/tau + j Nr omega L)`` with ``k`` the
+    clamp's gain at the resulting regulator voltage (regula falsi). Unclamped (``k = 1``) the loop lags its
+    reference by ``atan(Nr omega L / (R + L/tau))`` and loses ``(1 - c) E / (R + L/tau + j Nr omega L)`` to the
+    back-EMF (the electrical damping of :mod:`linear`); the mutual inductance is neglected (zero for both presets).
+    """
+    return _Loop(motor, driver, omega).settle(load_angle)
+
+
+def regulator_saturates(motor: StepperParams, driver: DriverParams, omega: float, load_angle: float) -> bool:
+    """Whether the regulator's voltage at this operating point exceeds the supply (the clamp cuts in)."""
+    return _Loop(motor, driver, omega).saturates(load_angle)
+
+
+def pullout_load_angle(motor: StepperParams, driver: DriverParams, omega: float) -> float:
+    """Electrical load angle [rad] at which the current loop's torque ``Km Im(i)`` (:func:`regulated_current`)
+    is largest at rotor speed ``omega``: past it the rotor falls out of step.
+
+    Unclamped it is ``-pi/2 - atan(Nr omega L / (R + L/tau))``, the reference leading by the loop's lag; clamped it
+    is found by golden-section search over ``[-pi, 0]`` (the torque is unimodal there).
+    """
+    return _Loop(motor, driver, omega).pullout_angle()
+
+
+def pullout_current(motor: StepperParams, driver: DriverParams, omega: float) -> float:
+    """Torque-axis current at pull-out [A]: ``Im(i)`` of :func:`regulated_current` at :func:`pullout_load_angle`,
+    so that ``Km`` times it is the largest mean electromagnetic torque the motor makes at speed ``omega`` (at
+    standstill ``min(I, V/R)``). Not negative: 0 where the back-EMF leaves the loop no torque at all."""
+    loop = _Loop(motor, driver, omega)
+    return max(0.0, loop.settle(loop.pullout_angle()).imag)
+
+
 def shaft_torque(km: float, td: float, i_a: float, i_b: float, s: float, c: float, load: float) -> float:
     """Torque on the shaft before viscous and friction terms [N*m] (eq. 1, mechanical row, plus detent and load).
 
