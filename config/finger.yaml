@@ -5,7 +5,7 @@
 # transmission gives at the fingertip: prosthesis design holding | sensor.
 /**:
   ros__parameters:
-    gear_ratio: 70.0                    # re-derived for the datasheet Km (0.166 N*m/A) and gear losses: docs/fidelity.md
+    gear_ratio: 80.0                    # on the speed-grip-energy front with the current loop: docs/design.md
     pulley_radius: 0.006
     gear_efficiency: 0.729              # 3-stage planetary, 0.9 per mesh (catalogue 50:1 gearheads: 73 %)
     gear_backdrive_efficiency: 0.702    # (2 - 1/0.9)^3, same mesh friction with the load driving

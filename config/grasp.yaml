@@ -4,9 +4,9 @@
   ros__parameters:
     max_grip_force: 70.0  # largest grip force ever regulated to; above it the law backs off [N]
     contact_threshold: 1.2  # measured force that signals contact (Romano et al. 2011) [N]
-    close_speed: 40.0  # motor rotor speed while closing towards contact [rad/s]
+    close_speed: 70.0  # motor rotor speed while closing towards contact [rad/s]
     open_angle: 0.0  # motor angle of the open finger [rad]
-    max_motor_angle: 56.0  # motor angle of the fully closed finger (end of travel) [rad]
+    max_motor_angle: 64.0  # motor angle of the fully closed finger (end of travel) [rad]
     free_travel: 0.0  # travel past open_angle within which a force reading is not accepted as contact [rad]
     contact_confirm_samples: 2  # consecutive new force samples over contact_threshold that confirm contact
     squeeze_gain: 30.0  # g of the normalised integral law dθ/dt = g·(F*−F)/k̂ [1/s]
@@ -17,7 +17,7 @@
     sensor_lag: 0.0035  # force-sensor lag assumed by the stiffness estimate (middle of the expected 2-5 ms) [s]
     force_tolerance: 0.4  # |target − force| counted as settled [N]
     settle_time: 0.05  # time the force must stay within force_tolerance before braking [s]
-    max_command_lead: 0.5  # largest distance of the target angle ahead of the rotor [rad]
+    max_command_lead: 1.1  # largest distance of the target angle ahead of the rotor [rad]
     brake_nominal_torque: 2.0  # holding torque of the fully engaged brake [N*m]
     brake_engaged_fraction: 0.7  # fraction of brake_nominal_torque reported before the motor may be switched off
     brake_released_fraction: 0.02  # fraction of brake_nominal_torque below which the brake counts as released
@@ -25,7 +25,7 @@
     brake_engage_timeout: 0.2  # brake engage without holding-torque report: FAULT [s]
     brake_release_lead: 0.02  # motor energised and holding this long before brake release [s]
     brake_release_timeout: 0.15  # longest wait for the brake to report no torque [s]
-    release_speed: 50.0  # motor rotor speed while opening [rad/s]
+    release_speed: 70.0  # motor rotor speed while opening [rad/s]
     position_tolerance: 0.02  # motor angle error counted as arrived (open / end of travel) [rad]
     slip_drop_fraction: 0.15  # relative force drop while holding that counts as slip
     slip_min_drop: 0.25  # least absolute force drop that counts as slip (noise floor) [N]

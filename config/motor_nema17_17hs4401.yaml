@@ -18,10 +18,10 @@
     coulomb_friction: 2.0e-3     # N*m, assumed (ball bearings)
     detent_torque: 0.022         # N*m, datasheet
     load_inertia: 0.0            # kg*m^2, set by the application (reflected gear/rod inertia)
-    supply_voltage: 24.0         # V, typical supply for this motor
+    supply_voltage: 12.0         # V, chosen on the design front (prosthesis design sweep; docs/design.md)
     current_limit: 1.7           # A, the datasheet's rated phase current (the motor is off while the brake holds)
     microsteps: 16               # A4988 maximum
-    max_speed: 60.0              # rad/s rotor (~9.5 rev/s), driver limit, assumed
+    max_speed: 80.0              # rad/s rotor (~12.7 rev/s), driver limit, above the 70 rad/s closing speed
     max_acceleration: 3000.0     # rad/s^2, driver limit, assumed
     chopper: averaged
     current_loop_time_constant: 1.0e-4   # s, averaged chopper loop (20-40 kHz chopper), assumed

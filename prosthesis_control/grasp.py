@@ -79,9 +79,9 @@ class GraspParams:
 
     max_grip_force: float = positive(70.0, "largest grip force ever regulated to; above it the law backs off", "N")
     contact_threshold: float = positive(1.2, "measured force that signals contact (Romano et al. 2011)", "N")
-    close_speed: float = positive(40.0, "motor rotor speed while closing towards contact", "rad/s")
+    close_speed: float = positive(70.0, "motor rotor speed while closing towards contact", "rad/s")
     open_angle: float = param(0.0, "motor angle of the open finger", "rad")
-    max_motor_angle: float = param(56.0, "motor angle of the fully closed finger (end of travel)", "rad")
+    max_motor_angle: float = param(64.0, "motor angle of the fully closed finger (end of travel)", "rad")
     free_travel: float = param(
         0.0, "travel past open_angle within which a force reading is not accepted as contact", "rad", 0.0
     )
@@ -102,7 +102,7 @@ class GraspParams:
     )
     force_tolerance: float = positive(0.4, "|target − force| counted as settled", "N")
     settle_time: float = param(0.05, "time the force must stay within force_tolerance before braking", "s", 0.0)
-    max_command_lead: float = positive(0.5, "largest distance of the target angle ahead of the rotor", "rad")
+    max_command_lead: float = positive(1.1, "largest distance of the target angle ahead of the rotor", "rad")
     brake_nominal_torque: float = positive(2.0, "holding torque of the fully engaged brake", "N*m")
     brake_engaged_fraction: float = param(
         0.7, "fraction of brake_nominal_torque reported before the motor may be switched off", "", 0.0, 1.0,
@@ -116,7 +116,7 @@ class GraspParams:
     brake_engage_timeout: float = positive(0.2, "brake engage without holding-torque report: FAULT", "s")
     brake_release_lead: float = positive(0.02, "motor energised and holding this long before brake release", "s")
     brake_release_timeout: float = positive(0.15, "longest wait for the brake to report no torque", "s")
-    release_speed: float = positive(50.0, "motor rotor speed while opening", "rad/s")
+    release_speed: float = positive(70.0, "motor rotor speed while opening", "rad/s")
     position_tolerance: float = positive(0.02, "motor angle error counted as arrived (open / end of travel)", "rad")
     slip_drop_fraction: float = param(
         0.15, "relative force drop while holding that counts as slip", "", 0.0, 1.0, low_open=True, high_open=True

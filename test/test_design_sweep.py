@@ -66,11 +66,19 @@ def test_supply_voltage_sets_the_fastest_closing_speed_the_torque_curve_allows(
         ok = np.isfinite(r.closing_time)
         assert ok[0] and not ok[-1], "slow closing is feasible, closing beyond the back-EMF limit is not"
         fastest.append(float(speeds[ok].max()))
-        corner = pullout.corner_speed(cfg.motor, replace(cfg.driver, supply_voltage=volts))
-        assert speeds[ok].max() < volts / cfg.motor.torque_constant, "no torque left once the back-EMF is the supply"
-        if volts <= 24.0:
-            assert speeds[ok].max() > corner, "the current may fall a little below the limit before the motor fails"
-    assert fastest[0] < fastest[1] < fastest[2], "more supply voltage keeps the torque up to higher step rates"
+        driver = replace(cfg.driver, supply_voltage=volts)
+        corner = pullout.corner_speed(cfg.motor, driver)
+        assert speeds[ok].max() < pullout.zero_torque_speed(cfg.motor, driver), (
+            "no closing beyond the speed where the current loop's pull-out torque only carries the motor's friction")
+        if volts <= 12.0:
+            assert speeds[ok].max() > max(corner, volts / cfg.motor.torque_constant), (
+                "the supply clamps the regulator before the motor fails, and the loop's current, leading the "
+                "back-EMF, weakens the field: the motor still carries the closing load beyond V / Km")
+    assert fastest[0] < fastest[1], "more supply voltage keeps the torque up to higher step rates"
+    assert fastest[1] < pullout.corner_speed(cfg.motor, replace(cfg.driver, supply_voltage=24.0)) and (
+        fastest[2] == fastest[1]), (
+        "at 24 V the loop is not clamped up to the fastest closing (viscous friction and the uncompensated back-EMF "
+        "end it first): more voltage changes nothing there")
 
 
 def test_grip_at_speed_falls_with_the_closing_speed(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
@@ -80,10 +88,13 @@ def test_grip_at_speed_falls_with_the_closing_speed(cfg: SystemConfig, setup: sw
 
 
 def test_copper_heat_is_r_i_squared_over_the_motor_on_time(cfg: SystemConfig, setup: sweep.GraspSetup) -> None:
-    r = one(cfg, setup, close_speed=np.array([20.0, 60.0]))  # both below the corner speed: full current
-    current = cfg.driver.current_limit
-    on_time = r.closing_time + r.squeeze_time
-    np.testing.assert_allclose(r.copper_heat, cfg.motor.phase_resistance * current ** 2 * on_time, rtol=1e-12)
+    r = one(cfg, setup, close_speed=np.array([20.0, 60.0]), supply_voltage=24.0)  # both below the 24 V corner
+    current, driver = cfg.driver.current_limit, replace(cfg.driver, supply_voltage=24.0)
+    closing = np.array([sweep.closing_amplitude(cfg.motor, driver, w) for w in r.designs.close_speed])
+    assert np.all(np.abs(closing / current - 1.0) < 0.02), (
+        "unloaded, the loop keeps its amplitude within 2 % of the limit below the corner (lag and back-EMF)")
+    np.testing.assert_allclose(r.copper_heat, cfg.motor.phase_resistance * (
+        closing ** 2 * r.closing_time + current ** 2 * r.squeeze_time), rtol=1e-12)
     viscous = cfg.motor.viscous_friction * r.designs.close_speed * r.travel_to_contact
     assert np.all(r.energy > r.copper_heat + 0.8 * viscous), "the supply also pays for friction and the grasp's work"
     mechanical = r.energy - r.copper_heat
@@ -100,11 +111,12 @@ def test_holding_mass_is_the_holding_study_figure(cfg: SystemConfig, setup: swee
 
 def test_a_light_fast_design_is_rejected_for_its_stop_on_contact(cfg: SystemConfig,
                                                                  setup: sweep.GraspSetup) -> None:
-    fast = one(cfg, setup, gear_ratio=10.0, pulley_radius=0.003, close_speed=144.6, current_limit=1.8,
-               supply_voltage=48.0)
+    fast = one(cfg, setup, gear_ratio=12.0, pulley_radius=0.003, close_speed=100.0, current_limit=2.04,
+               supply_voltage=24.0)
     assert fast.grip_at_speed[0] > 0.0, "it can carry the closing load at speed"
     assert math.isinf(fast.closing_time[0]), "but the contact force of its stop exceeds what it can push at speed"
     assert fast.stop_force[0] > 2 * fast.grip_at_speed[0]
+    assert fast.max_grip[0] >= setup.grasp_force, "at rest it would grip the 20 N: only the stop fails"
 
 
 # --- Pareto front -----------------------------------------------------------------------------------
@@ -142,11 +154,16 @@ def test_sweep_front_is_more_than_one_curve(cfg: SystemConfig, setup: sweep.Gras
     r = sweep.evaluate(front.GridSpec(gears=(10.0, 600.0, 12), speeds=(5.0, 1.0, 12)).designs(cfg), cfg, setup)
     full = front.pareto_front(front.objectives(r))
     d = r.designs.take(full)
-    assert min(np.unique(v).size for v in (d.close_speed, d.current_limit, d.supply_voltage)) >= 3, (
-        "the front is a surface over speed, current and voltage, not one curve of G / r_p: closing fast needs step "
+    assert min(np.unique(v).size for v in (d.close_speed, d.current_limit)) >= 3, (
+        "the front is a surface over speed and current, not one curve of G / r_p: closing fast needs step "
         "rates where the torque falls, grip needs current, and both cost energy")
-    assert front.dominators(r, sweep.evaluate(sweep.Designs.of(cfg), cfg, setup)).size > 0, (
-        "the shipped design is dominated: a faster, stronger, cheaper one exists on the grid")
+    assert np.unique(d.supply_voltage).size >= 2, (
+        "the front spans the supply too: a lower one saves copper heat at speed (the clamp limits the unloaded "
+        "current), a higher one keeps the torque up to higher step rates")
+    shipped = sweep.evaluate(sweep.Designs.of(cfg), cfg, setup)
+    assert front.dominators(sweep.evaluate(front.GridSpec().designs(cfg), cfg, setup), shipped).size == 0, (
+        "the shipped design was chosen on the front (docs/design.md): no design of the default grid is as fast, as "
+        "strong and as cheap and better in one")
 
 
 # --- the dynamic check ------------------------------------------------------------------------------
@@ -154,7 +171,7 @@ def test_sweep_front_is_more_than_one_curve(cfg: SystemConfig, setup: sweep.Gras
 
 @pytest.mark.parametrize("design", [
     {},  # the shipped design
-    {"gear_ratio": 41.5, "pulley_radius": 0.003, "close_speed": 93.2},  # the fastest 70 N design at 1.5 A / 24 V
+    {"gear_ratio": 49.636, "pulley_radius": 0.003, "close_speed": 72.289},  # the fastest 70 N design at 1.7 A / 12 V
 ], ids=["default", "fast_70N"])
 def test_dynamic_rerun_agrees_with_the_quasi_static_prediction(cfg: SystemConfig, setup: sweep.GraspSetup,
                                                                design: dict[str, float]) -> None:
@@ -169,8 +186,8 @@ def test_dynamic_rerun_agrees_with_the_quasi_static_prediction(cfg: SystemConfig
 
 
 def test_design_rejected_for_its_stop_loses_steps_in_the_reference(cfg: SystemConfig) -> None:
-    design = {"gear_ratio": 10.0, "pulley_radius": 0.003, "close_speed": 144.6, "current_limit": 1.8,
-              "supply_voltage": 48.0}
+    design = {"gear_ratio": 12.0, "pulley_radius": 0.003, "close_speed": 100.0, "current_limit": 2.04,
+              "supply_voltage": 24.0}
     start = verify.command_time(cfg)
     r = simulate(SystemConfig.from_files((), verify.overrides(cfg, design, 20.0)),
                  Scenario(start + 0.2, ((start, 20.0),), name="hard_stop"))
@@ -191,7 +208,7 @@ def test_sweep_cli_prints_the_front_and_the_answers(tmp_path: Path, capsys: pyte
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
     text = capsys.readouterr().out
     assert "512 designs" in text and "Pareto front" in text and "default design" in text
-    assert "nema17_17hs4401 at 24 V, <= 1.5 A" in text and "pm48 at 12 V, <= 0.6 A" in text
+    assert "nema17_17hs4401 at 12 V, <= 1.7 A" in text and "pm48 at 12 V, <= 0.6 A" in text
     assert "the fastest design gripping >= 70 N" in text, "the 70 N answer is printed"
     assert "max grip / closing time <=" in text, "with the bound from the torque-speed curve"
     small = ["--gears", "20", "500", "4", "--pulleys", "0.006", "--speeds", "10", "1", "4", "--currents", "1.0",

@@ -55,7 +55,8 @@ def test_defaults_match_the_contract_names_and_ranges() -> None:
     p = GraspParams()
     assert p.max_grip_force >= 60.0, "the grip limit must admit the required 60 N maximum grip"
     assert 1.0 <= p.contact_threshold <= 1.5, "contact threshold near Romano et al.'s 1.2 N, above sensor range_min"
-    assert 6.0 <= p.close_speed / (2 * math.pi) <= 7.0, "closing at 6-7 motor rev/s (70:1 gear, 6 mm pulley)"
+    assert 10.0 <= p.close_speed / (2 * math.pi) <= 12.0, (
+        "closing at 11 motor rev/s (80:1 gear, 6 mm pulley, 12 V: the design front, docs/design.md)")
     assert p.brake_engage_wait >= 0.025, "the brake needs its 15-30 ms engage time before the motor may let go"
     assert p.sensor_timeout == 0.05
 

@@ -51,10 +51,9 @@ def test_corner_speed_is_where_the_current_loop_runs_out_of_supply_voltage() -> 
         motor, driver = stepper_preset(preset)
         corner = pullout.corner_speed(motor, driver)
 
-        def saturates(w: float) -> bool:
-            return regulator_saturates(motor, driver, w, pullout_load_angle(motor, driver, w))
-
-        assert not saturates(0.98 * corner) and saturates(1.02 * corner), (
+        below_sat, above_sat = (regulator_saturates(motor, driver, w, pullout_load_angle(motor, driver, w))
+                                for w in (0.98 * corner, 1.02 * corner))
+        assert not below_sat and above_sat, (
             "above the corner the back-EMF and the reactance need more than the supply: the clamp cuts in")
         assert voltage_limited_current(motor, driver, corner) < driver.current_limit, (
             "the loop reaches further than the in-phase formula: at the pull-out angle its current leads the "

@@ -42,11 +42,11 @@ MICROSTEP_CHOICES: tuple[int, ...] = (1, 2, 4, 8, 16, 32)
 class DriverParams:
     """Driver electronics and motion limits of the ``stepper_driver`` node (ROS parameter names)."""
 
-    supply_voltage: float = positive(24.0, "bridge supply voltage; phase voltage saturates at +-this", "V", 1000.0)
+    supply_voltage: float = positive(12.0, "bridge supply voltage; phase voltage saturates at +-this", "V", 1000.0)
     current_limit: float = positive(1.7, "phase current amplitude the chopper regulates to", "A", 100.0)
     microsteps: int = param(16, "micro-steps per full step (1, 2, 4, 8, 16 or 32)", "", 1, 32)
-    gear_ratio: float = positive(70.0, "motor turns per gear output turn (carried for the rod kinematics)", "", 1e4)
-    max_speed: float = positive(60.0, "driver's rotor speed limit of the step generator", "rad/s", 1e5)
+    gear_ratio: float = positive(80.0, "motor turns per gear output turn (carried for the rod kinematics)", "", 1e4)
+    max_speed: float = positive(80.0, "driver's rotor speed limit of the step generator", "rad/s", 1e5)
     max_acceleration: float = positive(3000.0, "driver's rotor acceleration limit of the step generator",
                                        "rad/s^2", 1e8)
     chopper: str = param("averaged", "chopper model: averaged current loop or PWM-resolved",

@@ -152,7 +152,7 @@ class FingerParams:
         0.010, "crank-pin radius (slider_crank) or finger-pulley radius (pulley) of the drive rod", "m", 0.05
     )
     pulley_radius: float = positive(0.006, "pulley radius winding the drive rod (shared with the motor)", "m", 0.1)
-    gear_ratio: float = positive(70.0, "motor-to-pulley reduction (shared with the motor)", "", 10000.0)
+    gear_ratio: float = positive(80.0, "motor-to-pulley reduction (shared with the motor)", "", 10000.0)
     rod_stiffness: float = positive(1.0e6, "axial stiffness of the drive rod (the compliant element)", "N/m")
     rod_damping: float = param(20.0, "axial damping of the drive rod", "N*s/m", 0.0)
     return_spring_stiffness: tuple[float, ...] = param(

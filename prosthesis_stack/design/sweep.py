@@ -74,7 +74,7 @@ from prosthesis_sim.design.holding import G_ACC, contact_pose
 from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.kinematics import FingerKinematics
-from prosthesis_sim.models.stepper import holding_torque, voltage_limited_current
+from prosthesis_sim.models.stepper import StepperParams, holding_torque, pullout_current, regulated_current
 from prosthesis_stack.reference import Scenario
 from prosthesis_stack.system import SystemConfig
 
@@ -134,9 +134,11 @@ class Designs:
 
 
 def default_design(cfg: SystemConfig) -> dict[str, float]:
-    """The shipped design: the configuration's gear, pulley, closing speed, current and supply."""
+    """The shipped design: the configuration's gear, pulley, closing speed, current and supply. The closing speed
+    is the one the motor runs at: the controller's ``close_speed`` within the driver's ``max_speed`` (the step
+    generator enforces it)."""
     return {"gear_ratio": cfg.finger.gear_ratio, "pulley_radius": cfg.finger.pulley_radius,
-            "close_speed": cfg.grasp.close_speed, "current_limit": cfg.driver.current_limit,
+            "close_speed": min(cfg.grasp.close_speed, cfg.driver.max_speed), "current_limit": cfg.driver.current_limit,
             "supply_voltage": cfg.driver.supply_voltage}
 
 
@@ -146,10 +148,10 @@ class SweepResult:
 
     designs: Designs
     travel_to_contact: FloatArray  #: motor angle from open to contact [rad]
-    closing_current: FloatArray  #: phase current amplitude the supply forces at the closing speed [A]
+    closing_current: FloatArray  #: phase current amplitude while closing (:func:`closing_amplitude`) [A]
     closing_time: FloatArray  #: command to contact [s] (inf if the motor cannot carry the closing load)
     max_grip: FloatArray  #: fingertip force at the safe load angle, at standstill [N]
-    pullout_grip: FloatArray  #: fingertip force at pull-out (load angle pi/2), at standstill [N]
+    pullout_grip: FloatArray  #: fingertip force at pull-out, squeezing at the controller's squeeze_speed_max [N]
     grip_at_speed: FloatArray  #: fingertip force at the safe load angle at the closing speed [N]
     stop_force: FloatArray  #: contact force the finger builds while the motor brakes from the closing speed [N]
     brake_hold_force: FloatArray  #: fingertip force the engaged brake holds at the contact pose [N]
@@ -226,7 +228,8 @@ class _Terms:
 
     travel: FloatArray  #: motor angle to contact [rad]
     drive_per_motor: FloatArray  #: r_p / G [m/rad]
-    currents: tuple[FloatArray, ...]  #: phase current at BRAKING_FRACTIONS of the closing speed [A]
+    currents: tuple[FloatArray, FloatArray]  #: phase current amplitude, unloaded at the closing speed and at rest [A]
+    pullout_currents: tuple[FloatArray, ...]  #: torque-axis current at pull-out at BRAKING_FRACTIONS of it [A]
     frictions: tuple[FloatArray, ...]  #: motor friction torque at the same speeds [N*m]
     torque_per_amp_safe: float  #: shaft torque per amp at the safe load angle [N*m/A]
     grips: tuple[FloatArray, FloatArray, FloatArray]  #: fingertip forces of the three torques of :func:`_torques`
@@ -235,16 +238,24 @@ class _Terms:
     squeeze_torques: tuple[FloatArray, FloatArray]  #: shaft torque holding zero and the grasp force [N*m]
 
 
+def closing_amplitude(motor: StepperParams, driver: DriverParams, omega: float) -> float:
+    """Phase-current amplitude while the motor turns at ``omega`` under a light load [A]: the current loop's at
+    load angle 0 (:func:`regulated_current`), what the copper heats with (at rest ``min(I, V/R)``)."""
+    return abs(regulated_current(motor, driver, omega, 0.0))
+
+
 def _safe_torque(cfg: SystemConfig, per_amp_safe: float, current: Any, friction: Any) -> Any:
     """Shaft torque left at the safe load angle with phase current ``current`` and motor friction ``friction``."""
     return per_amp_safe * current - friction - cfg.motor.detent_torque
 
 
 def _torques(cfg: SystemConfig, per_amp_safe: float, per_amp_pull: float, currents: Sequence[Any],
-             frictions: Sequence[Any]) -> tuple[Any, Any, Any]:
-    """Shaft torques left for the grip: safe at standstill, pull-out at standstill, safe at the closing speed."""
+             frictions: Sequence[Any], squeeze: tuple[Any, Any]) -> tuple[Any, Any, Any]:
+    """Shaft torques left for the grip: safe at standstill, pull-out while squeezing at the controller's rate cap
+    (``squeeze`` = torque-axis current and friction there; the detent's ripple averages out at speed, as the
+    pull-out study's dynamic curve shows), safe at the closing speed."""
     return (_safe_torque(cfg, per_amp_safe, currents[-1], frictions[-1]),
-            _safe_torque(cfg, per_amp_pull, currents[-1], frictions[-1]),
+            per_amp_pull * squeeze[0] - squeeze[1],
             _safe_torque(cfg, per_amp_safe, currents[0], frictions[0]))
 
 
@@ -288,7 +299,7 @@ def _stops_on_contact(d: Designs, t: _Terms, cfg: SystemConfig, s: GraspSetup, s
     tau0, tau_g = t.squeeze_torques
     ok = np.ones(w0.shape, dtype=bool)
     force = np.zeros(w0.shape)
-    for frac, current, friction in zip(BRAKING_FRACTIONS, t.currents, t.frictions, strict=True):
+    for frac, current, friction in zip(BRAKING_FRACTIONS, t.pullout_currents, t.frictions, strict=True):
         force = cfg.grasp.contact_threshold + stiffness * (w0 * detection_delay(cfg)
                                                            + (1.0 - frac * frac) * w0 * w0 / (2.0 * accel))
         need = (tau0 + (tau_g - tau0) * force / s.grasp_force) / m.gear_efficiency  # affine in the tip force
@@ -300,8 +311,8 @@ def _combine(d: Designs, t: _Terms, cfg: SystemConfig, s: GraspSetup) -> SweepRe
     """The quasi-static figures from the model functions' values (module docstring); one copy for both paths."""
     m, g = cfg.motor, cfg.grasp
     accel = cfg.driver.max_acceleration
-    closing_current, standstill_current = t.currents[0], t.currents[-1]
-    safe_move = _safe_torque(cfg, t.torque_per_amp_safe, closing_current, t.frictions[0])
+    closing_current, standstill_current = t.currents
+    safe_move = _safe_torque(cfg, t.torque_per_amp_safe, t.pullout_currents[0], t.frictions[0])
     load = s.rod_force_path * t.drive_per_motor / m.gear_efficiency + m.total_inertia * accel
     stiffness = 1.0 / t.compliance
     stops, stop_force = _stops_on_contact(d, t, cfg, s, stiffness)
@@ -378,23 +389,33 @@ def evaluate(d: Designs, cfg: SystemConfig, setup: GraspSetup | None = None) -> 
 
     drivers: dict[tuple[float, float], DriverParams] = {}
 
-    def current(i: float, v: float, w: float) -> float:
+    def driver(i: float, v: float) -> DriverParams:
         drv = drivers.get((i, v))
         if drv is None:
             drv = drivers[(i, v)] = replace(cfg.driver, current_limit=i, supply_voltage=v)
-        return voltage_limited_current(m, drv, w)
+        return drv
+
+    def pull(i: float, v: float, w: float) -> float:
+        return pullout_current(m, driver(i, v), w)
+
+    def amplitude(i: float, v: float, w: float) -> float:
+        return closing_amplitude(m, driver(i, v), w)
 
     speeds = [frac * d.close_speed for frac in BRAKING_FRACTIONS]
-    currents = tuple(_tabulate(current, d.current_limit, d.supply_voltage, w) for w in speeds)
+    pulls = tuple(_tabulate(pull, d.current_limit, d.supply_voltage, w) for w in speeds)
+    currents = (_tabulate(amplitude, d.current_limit, d.supply_voltage, speeds[0]),
+                _tabulate(amplitude, d.current_limit, d.supply_voltage, speeds[-1]))
     frictions = tuple(_tabulate(lambda x: friction_torque(m, cfg.driver, x), w) for w in speeds)
+    w_sq = np.full(len(d), cfg.grasp.squeeze_speed_max)
+    squeeze = (_tabulate(pull, d.current_limit, d.supply_voltage, w_sq), friction_torque(m, cfg.driver, w_sq[0]))
     per_safe, per_pull = holding_torque(m, 1.0, SAFE_LOAD_ANGLE), holding_torque(m, 1.0, PULLOUT_LOAD_ANGLE)
-    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, currents, frictions)]
+    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, pulls, frictions, squeeze)]
     f0 = kin.fingertip_force_from_shaft_torque(0.0, s.q1, s.normal)
     f1 = kin.fingertip_force_from_shaft_torque(1.0, s.q1, s.normal) - f0
     compliance, tau0, tau_g = _grasp_terms(kin, cfg, s)  # compliance scales with G / r_p, torques with r_p / G
     terms = _Terms(
         travel=kin.motor_angle(s.rod_travel) * scale, drive_per_motor=kin.drive_per_motor / scale,
-        currents=currents, frictions=frictions, torque_per_amp_safe=per_safe,
+        currents=currents, pullout_currents=pulls, frictions=frictions, torque_per_amp_safe=per_safe,
         grips=(f0 + f1 * torques[0] * scale, f0 + f1 * torques[1] * scale, f0 + f1 * torques[2] * scale),
         brake_hold_force=f0 + f1 * brake_held_torque(cfg) * scale, compliance=compliance * scale,
         squeeze_torques=(tau0 / scale, tau_g / scale))
@@ -413,10 +434,13 @@ def sweep_point(design: dict[str, float], cfg: SystemConfig, s: GraspSetup) -> S
                                    pulley_radius=design["pulley_radius"]))
     drv = replace(cfg.driver, current_limit=design["current_limit"], supply_voltage=design["supply_voltage"])
     speeds = [frac * design["close_speed"] for frac in BRAKING_FRACTIONS]
-    currents = [voltage_limited_current(m, drv, w) for w in speeds]
+    pulls = [pullout_current(m, drv, w) for w in speeds]
+    currents = (closing_amplitude(m, drv, speeds[0]), closing_amplitude(m, drv, speeds[-1]))
     frictions = [friction_torque(m, drv, w) for w in speeds]
+    w_sq = cfg.grasp.squeeze_speed_max
+    squeeze = (pullout_current(m, drv, w_sq), friction_torque(m, drv, w_sq))
     per_safe, per_pull = holding_torque(m, 1.0, SAFE_LOAD_ANGLE), holding_torque(m, 1.0, PULLOUT_LOAD_ANGLE)
-    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, currents, frictions)]
+    torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, pulls, frictions, squeeze)]
 
     def tip(torque: float) -> float:
         return kin.fingertip_force_from_shaft_torque(torque, s.q1, s.normal)
@@ -425,7 +449,8 @@ def sweep_point(design: dict[str, float], cfg: SystemConfig, s: GraspSetup) -> S
     a = np.asarray
     terms = _Terms(
         travel=a(kin.motor_angle(s.rod_travel)), drive_per_motor=a(kin.drive_per_motor),
-        currents=tuple(a(c) for c in currents), frictions=tuple(a(f) for f in frictions),
+        currents=(a(currents[0]), a(currents[1])), pullout_currents=tuple(a(c) for c in pulls),
+        frictions=tuple(a(f) for f in frictions),
         torque_per_amp_safe=per_safe,
         grips=(a(tip(torques[0])), a(tip(torques[1])), a(tip(torques[2]))),
         brake_hold_force=a(tip(brake_held_torque(cfg))), compliance=a(compliance),
