@@ -13,6 +13,7 @@ from hypothesis.extra.numpy import arrays
 
 from prosthesis_base.params import replace
 from prosthesis_sim.design import holding, pullout
+from prosthesis_sim.models.stepper import StepperDrive
 from prosthesis_stack.cli.main import main
 from prosthesis_stack.design import front, sweep, verify
 from prosthesis_stack.metrics import grasp_metrics
@@ -91,8 +92,13 @@ def test_copper_heat_is_r_i_squared_over_the_motor_on_time(cfg: SystemConfig, se
     r = one(cfg, setup, close_speed=np.array([20.0, 60.0]), supply_voltage=24.0)  # both below the 24 V corner
     current, driver = cfg.driver.current_limit, replace(cfg.driver, supply_voltage=24.0)
     closing = np.array([sweep.closing_amplitude(cfg.motor, driver, w) for w in r.designs.close_speed])
-    assert np.all(np.abs(closing / current - 1.0) < 0.02), (
-        "unloaded, the loop keeps its amplitude within 2 % of the limit below the corner (lag and back-EMF)")
+    assert closing[1] < closing[0] < current, (
+        "the back-EMF the chopper does not feed forward takes more of the current the faster the motor turns")
+    drive = StepperDrive(cfg.motor, replace(driver, max_speed=100.0))
+    drive.command(1000.0, float(r.designs.close_speed[1]))
+    amplitudes = [math.hypot(st.i_a, st.i_b) for st in (drive.advance(1e-3, 0.0) for _ in range(300))][100:]
+    assert sum(amplitudes) / len(amplitudes) == pytest.approx(closing[1], rel=0.02), (
+        "the dynamic motor running unloaded at 60 rad/s carries the loop's current at its operating load angle")
     np.testing.assert_allclose(r.copper_heat, cfg.motor.phase_resistance * (
         closing ** 2 * r.closing_time + current ** 2 * r.squeeze_time), rtol=1e-12)
     viscous = cfg.motor.viscous_friction * r.designs.close_speed * r.travel_to_contact
@@ -109,10 +115,17 @@ def test_holding_mass_is_the_holding_study_figure(cfg: SystemConfig, setup: swee
         "the shipped brake through the shipped transmission (back-driven gear) at the contact pose")
 
 
-def test_a_light_fast_design_is_rejected_for_its_stop_on_contact(cfg: SystemConfig,
-                                                                 setup: sweep.GraspSetup) -> None:
-    fast = one(cfg, setup, gear_ratio=12.0, pulley_radius=0.003, close_speed=100.0, current_limit=2.04,
-               supply_voltage=24.0)
+#: a driver that brakes slowly (500 rad/s^2 instead of 3000) and a light, fast design on it: the finger presses on
+#: into the object for w^2 / 2a of motor travel after contact
+SLOW_BRAKING = {"stepper_driver": {"max_acceleration": 500.0}}
+HARD_STOP = {"gear_ratio": 28.284, "pulley_radius": 0.006, "close_speed": 80.0, "current_limit": 1.7,
+             "supply_voltage": 24.0}
+
+
+def test_a_light_fast_design_is_rejected_for_its_stop_on_contact() -> None:
+    cfg = SystemConfig.from_files((), SLOW_BRAKING)
+    setup = sweep.grasp_setup(cfg)
+    fast = one(cfg, setup, **HARD_STOP)
     assert fast.grip_at_speed[0] > 0.0, "it can carry the closing load at speed"
     assert math.isinf(fast.closing_time[0]), "but the contact force of its stop exceeds what it can push at speed"
     assert fast.stop_force[0] > 2 * fast.grip_at_speed[0]
@@ -185,12 +198,12 @@ def test_dynamic_rerun_agrees_with_the_quasi_static_prediction(cfg: SystemConfig
         "grip turns the finger to a longer lever than at first touch")
 
 
-def test_design_rejected_for_its_stop_loses_steps_in_the_reference(cfg: SystemConfig) -> None:
-    design = {"gear_ratio": 12.0, "pulley_radius": 0.003, "close_speed": 100.0, "current_limit": 2.04,
-              "supply_voltage": 24.0}
+def test_design_rejected_for_its_stop_loses_steps_in_the_reference() -> None:
+    cfg = SystemConfig.from_files((), SLOW_BRAKING)
     start = verify.command_time(cfg)
-    r = simulate(SystemConfig.from_files((), verify.overrides(cfg, design, 20.0)),
-                 Scenario(start + 0.2, ((start, 20.0),), name="hard_stop"))
+    overrides = verify.overrides(cfg, HARD_STOP, 20.0)
+    overrides["stepper_driver"].update(SLOW_BRAKING["stepper_driver"])
+    r = simulate(SystemConfig.from_files((), overrides), Scenario(start + 0.4, ((start, 20.0),), name="hard_stop"))
     m = grasp_metrics(r.time, r["contact_force"], r.states, 20.0, start)
     assert math.isfinite(m.closing_time) and "FAULT" in r.states, "it reaches the object, then faults"
     first_loss = int(np.flatnonzero(r["lost_steps"] > 0)[0])

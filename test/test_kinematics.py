@@ -92,10 +92,23 @@ def test_drive_rod_travel_follows_eq1_last_row() -> None:
     assert math.isclose(kin.motor_angle(kin.drive_position(3.3)), 3.3)
 
 
-def test_transmission_ratio_at_default_contact_is_300_to_500_rad_per_m() -> None:
-    kin = FingerKinematics(FingerParams())
-    ratio = kin.motor_per_tip(math.radians(39.0))
-    assert 300.0 < ratio < 500.0, f"d theta/dx_tip = {ratio:.0f} rad/m: NEMA 17 needs 300-500 for 60 N at 0.2 N m"
+def test_transmission_ratio_at_default_contact_grips_60_n_and_closes_within_0_8_s() -> None:
+    """The band was 300-500 rad/m for 60 N at 0.2 N*m (the old 0.267 N*m/A at 1.5 A, an ideal gear); with the
+    datasheet constant, the rated current, the safe load angle and the gear's efficiency it is re-derived here."""
+    from prosthesis_sim.models.stepper import stepper_preset
+
+    motor, driver = stepper_preset("nema17_17hs4401")
+    params = FingerParams()
+    kin = FingerKinematics(params)
+    contact = math.radians(39.0)
+    ratio = kin.motor_per_tip(contact)
+    safe_torque = 0.7 * motor.torque_constant * driver.current_limit - motor.coulomb_friction - motor.detent_torque
+    least = 60.0 / (motor.gear_efficiency * safe_torque)  # virtual work: F = eta tau dtheta/dx
+    travel = kin.motor_angle(kin.rod_displacement(contact) - kin.rod_displacement(float(kin.q0[0])))
+    most = ratio * 0.8 * driver.max_speed / travel  # at the driver's top speed the travel takes 0.8 s
+    assert least < ratio < most, (
+        f"d theta/dx_tip = {ratio:.0f} rad/m: 60 N at the 17HS4401's safe torque {safe_torque:.3f} N*m through the "
+        f"gear needs {least:.0f}, closing within 0.8 s at {driver.max_speed:g} rad/s allows up to {most:.0f}")
 
 
 def test_shaft_torque_and_fingertip_force_are_inverse() -> None:

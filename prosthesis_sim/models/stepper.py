@@ -223,6 +223,7 @@ def voltage_limited_current(motor: StepperParams, driver: DriverParams, omega: f
 _GAIN_ITERATIONS = 60
 _GAIN_TOLERANCE = 1e-12
 _ANGLE_ITERATIONS = 26
+_OPERATING_ITERATIONS = 40  #: bisection steps of the operating load angle (pi / 2^40)
 _GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
@@ -306,6 +307,26 @@ class _Loop:
                 b = lo + _GOLDEN * (hi - lo)
                 fb = self.settle(b).imag
         return 0.5 * (lo + hi)
+
+
+def operating_current(motor: StepperParams, driver: DriverParams, omega: float, torque: float) -> complex:
+    """The current loop's phasor (:func:`regulated_current`) where the rotor settles at speed ``omega`` to make the
+    mean electromagnetic torque ``torque`` [N*m]: on the stable branch, between :func:`pullout_load_angle` and the
+    load angle half a turn after it, where ``Km Im(i)`` falls monotonically (bisection). A torque beyond the
+    pull-out torque gives the pull-out phasor."""
+    loop = _Loop(motor, driver, omega)
+    lo = loop.pullout_angle()
+    hi = lo + math.pi
+    wanted = torque / motor.torque_constant
+    if loop.settle(lo).imag <= wanted:
+        return loop.settle(lo)
+    for _ in range(_OPERATING_ITERATIONS):
+        mid = 0.5 * (lo + hi)
+        if loop.settle(mid).imag > wanted:
+            lo = mid
+        else:
+            hi = mid
+    return loop.settle(0.5 * (lo + hi))
 
 
 def regulated_current(motor: StepperParams, driver: DriverParams, omega: float, load_angle: float) -> complex:

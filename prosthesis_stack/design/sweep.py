@@ -74,7 +74,7 @@ from prosthesis_sim.design.holding import G_ACC, contact_pose
 from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.kinematics import FingerKinematics
-from prosthesis_sim.models.stepper import StepperParams, holding_torque, pullout_current, regulated_current
+from prosthesis_sim.models.stepper import StepperParams, holding_torque, operating_current, pullout_current
 from prosthesis_stack.reference import Scenario
 from prosthesis_stack.system import SystemConfig
 
@@ -239,9 +239,10 @@ class _Terms:
 
 
 def closing_amplitude(motor: StepperParams, driver: DriverParams, omega: float) -> float:
-    """Phase-current amplitude while the motor turns at ``omega`` under a light load [A]: the current loop's at
-    load angle 0 (:func:`regulated_current`), what the copper heats with (at rest ``min(I, V/R)``)."""
-    return abs(regulated_current(motor, driver, omega, 0.0))
+    """Phase-current amplitude while the motor turns at ``omega`` carrying its own friction [A]: the current loop's
+    at the load angle where it makes that torque (:func:`operating_current`; the finger's closing load is a few
+    per cent of it), what the copper heats with (at rest ``min(I, V/R)``)."""
+    return abs(operating_current(motor, driver, omega, friction_torque(motor, driver, omega)))
 
 
 def _safe_torque(cfg: SystemConfig, per_amp_safe: float, current: Any, friction: Any) -> Any:
