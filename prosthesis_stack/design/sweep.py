@@ -14,23 +14,24 @@ own function; this module only adds them up:
   (:meth:`FingerKinematics.spring_torque_reduced` over :meth:`FingerKinematics.rod_lever`), at its largest,
   times ``r_p / G`` through the gear's forward efficiency (``/ gear_efficiency``), plus the rotor's inertia torque
   ``J a`` at the driver's acceleration limit.
-- Speed-dependent torque: the phase current the supply can force at speed ``omega``,
-  :func:`voltage_limited_current` (the analytic pull-out limit; ``prosthesis design pullout`` checks it against
-  the dynamic model and finds it conservative above the corner speed), gives the torque
-  :func:`holding_torque` at the safe load angle (``sin = 0.7``), less the motor's friction at that speed
-  (:func:`prosthesis_sim.design.pullout.friction_torque`: viscous, the chopper's electrical damping and Coulomb)
-  and the detent amplitude. A design is feasible only if
-  that carries the closing load, and if the motor stops on the object without losing steps: after the pad
-  touches, the finger keeps pressing in for the detection delay (sensor lag and sample period, three macro steps
-  of signal chain) and while the step generator brakes at ``a``; at every speed on the way down the shaft torque
-  that contact force needs (:meth:`FingerKinematics.shaft_torque_from_fingertip_force`, the grasp stiffness
+- Speed-dependent torque: the torque-axis current the current loop reaches at pull-out at speed ``omega``,
+  :func:`pullout_current` (its lag, the back-EMF the chopper does not feed forward, the supply clamp;
+  ``prosthesis design pullout`` checks it against the dynamic model), gives the torque :func:`holding_torque` at
+  the safe load angle (``sin = 0.7`` of pull-out), less the motor's friction at that speed
+  (:func:`prosthesis_sim.design.pullout.friction_torque`: viscous and Coulomb) and the detent amplitude. A design
+  is feasible only if that carries the closing load, and if the motor stops on the object without losing steps:
+  after the pad touches, the finger keeps pressing in for the detection delay (sensor lag and sample period, three
+  macro steps of signal chain) and while the step generator brakes at ``a``; at every speed on the way down the
+  shaft torque that contact force needs (:meth:`FingerKinematics.shaft_torque_from_fingertip_force`, the grasp stiffness
   below) must stay within the safe torque at that speed plus the rotor's own inertia torque. Otherwise the motor
   loses steps while closing or on the stop (the controller FAULTs); ``stop_force`` is the force the stop builds.
 - Closing time: the step generator's ramp at ``max_acceleration`` up to ``omega`` and cruise to the contact
   angle, plus two macro steps of signal chain.
-- Grip: the standstill torque (current limit, or ``V / R`` if lower) at the safe load angle (``max_grip``), at
-  pull-out (``pullout_grip``), or the torque still available at the closing speed (``grip_at_speed``), less
-  Coulomb friction and detent, times the gear's forward efficiency, carried to the fingertip along the contact
+- Grip: the standstill torque (current limit, or ``V / R`` if lower) at the safe load angle (``max_grip``), the
+  loop's pull-out torque while squeezing at the controller's ``squeeze_speed_max`` (``pullout_grip``: the force law
+  squeezes at that cap towards a far target, and the detent's ripple averages out at speed), or the torque still
+  available at the closing speed (``grip_at_speed``), less the motor's friction and (but at pull-out) the detent,
+  times the gear's forward efficiency, carried to the fingertip along the contact
   normal by virtual work (:meth:`FingerKinematics.fingertip_force_from_shaft_torque`, return springs included),
   with the pad sliding on the object while it squeezes: friction ``mu F`` on the tangential lever takes its share,
   ``F l_n / (l_n + mu l_t)`` (without it the force is 15-50 % too high against simulate()). The statics are those
@@ -46,7 +47,8 @@ own function; this module only adds them up:
   falls below the cap, then first-order with rate ``g`` down to ``force_tolerance``; then ``settle_time`` and
   ``brake_engage_wait`` before the motor is switched off.
 - Energy per grasp, command to motor off: copper heat ``R I^2`` (sine/cosine micro-stepping keeps
-  ``i_a^2 + i_b^2 = I^2``) at the closing current while closing and at the standstill current while squeezing,
+  ``i_a^2 + i_b^2 = I^2``) at the loop's current while closing (:func:`closing_amplitude`) and at the standstill
+  current while squeezing,
   plus viscous ``D int omega^2 dt``, Coulomb friction times the motor travel, the work into the return springs and
   joint friction on the way, and the squeeze work ``int tau dtheta``.
 
