@@ -16,6 +16,7 @@ import pytest
 from prosthesis_sim.design import pullout
 from prosthesis_sim.models.linear import current_lag, electrical_damping
 from prosthesis_sim.models.stepper import (
+    clamp_gain,
     pullout_load_angle,
     regulated_current,
     regulator_saturates,
@@ -112,3 +113,21 @@ def test_pullout_cli_prints_the_curves_and_plots(tmp_path: Path, capsys: pytest.
     text = capsys.readouterr().out
     assert "pm48" in text and "corner speed" in text and "below the corner speed" in text
     assert main(["design", "pullout", "--points", "1", "-o", str(out)]) == 2
+
+
+def test_beyond_the_back_emf_speed_the_leading_current_still_carries_a_load() -> None:
+    motor, driver = pullout.motor_alone("nema17_17hs4401")
+    speed = 1.1 * driver.supply_voltage / motor.torque_constant  # back-EMF amplitude above the supply
+    p = pullout.measure_point(motor, driver, speed, ramp_time=RAMP_TIME)
+    loop = regulated_current(motor, driver, speed, pullout_load_angle(motor, driver, speed))
+    assert loop.real < 0.0 < loop.imag, "the loop's current leads the back-EMF: a d-axis share against the magnet"
+    assert p.analytic_torque > 0.0 and p.pullout_torque == pytest.approx(p.analytic_torque, abs=motor.detent_torque), (
+        f"at {speed:.1f} rad/s the reactance's voltage drop on the leading current partly cancels the back-EMF "
+        "(field weakening): the dynamic motor carries what the clamped loop model predicts")
+
+
+def test_clamp_gain_is_one_unclipped_and_tends_to_the_square_wave() -> None:
+    assert clamp_gain(0.9, 1.0) == 1.0
+    assert clamp_gain(1e6, 1.0) * 1e6 == pytest.approx(4.0 / math.pi, rel=1e-6), "fundamental of a square wave"
+    gains = [clamp_gain(a, 1.0) for a in (1.1, 1.5, 3.0)]
+    assert gains[0] > gains[1] > gains[2], "the harder the clip, the smaller the share of the fundamental"

@@ -27,10 +27,11 @@ DT = 1e-3
 
 def clean_motor() -> tuple[StepperParams, DriverParams]:
     """17HS4401 without Coulomb friction and detent, behind an ideal gear, fed by an ideal current source
-    (back-EMF compensated): the pure two-phase torque of eq. (1)."""
+    (back-EMF compensated) from 24 V (the preset ships 12 V, chosen on the design front; the voltage-limit tests
+    below were derived for 24 V): the pure two-phase torque of eq. (1)."""
     motor, driver = stepper_preset("nema17_17hs4401")
     motor = replace(motor, coulomb_friction=0.0, detent_torque=0.0, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
-    return motor, replace(driver, back_emf_compensation=1.0)
+    return motor, replace(driver, back_emf_compensation=1.0, supply_voltage=24.0)
 
 
 def run(drive: StepperDrive, duration: float, load: float = 0.0, brake: float = 0.0) -> None:
@@ -210,7 +211,8 @@ def test_presets_load_from_config_yaml() -> None:
     assert pm_motor.rotor_teeth == 12 and 4 * pm_motor.rotor_teeth == 48, "48 steps/rev PM motor has Nr = 12"
     hy_motor, hy_driver = stepper_preset("nema17_17hs4401")
     assert hy_motor.rotor_teeth == 50 and hy_motor.phase_resistance == 1.5
-    assert hy_driver.supply_voltage == 24.0 and pm_driver.current_limit > 0.0
+    assert hy_driver.supply_voltage == 12.0 and pm_driver.current_limit > 0.0, (
+        "the 17HS4401 preset runs at the 12 V of the design front (docs/design.md)")
 
 
 def test_invalid_advance_inputs_are_refused() -> None:
