@@ -178,12 +178,14 @@ def test_bringup_refuses_nodes_that_disagree_on_a_shared_parameter() -> None:
     """gear_ratio is in the params-file's /** section: overriding it on one node alone would make the driver and
     the rod kinematics disagree, so the bring-up refuses it before starting anything."""
     from prosthesis_base.errors import ParameterError
+    from prosthesis_sim.models.kinematics import FingerParams
     from prosthesis_stack.graph import GraphSpec, node_launches, validate_launches
 
     validate_launches(node_launches(GraphSpec(overrides={n: {"gear_ratio": 30.0}
                                                          for n in ("stepper_driver", "phalanx_dynamics")})))
-    with pytest.raises(ParameterError, match=r"^gear_ratio = 30.0: on stepper_driver, but 70.0 on phalanx_dynamics "
-                                             r"in /finger: the nodes that share it must agree"):
+    shipped = FingerParams().gear_ratio
+    with pytest.raises(ParameterError, match=rf"^gear_ratio = 30.0: on stepper_driver, but {shipped} on "
+                                             r"phalanx_dynamics in /finger: the nodes that share it must agree"):
         validate_launches(node_launches(GraphSpec(overrides={"stepper_driver": {"gear_ratio": 30.0}})))
 
 
