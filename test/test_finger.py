@@ -9,7 +9,7 @@ import numpy as np
 from prosthesis_base.params import replace
 from prosthesis_sim.models.contact import object_preset
 from prosthesis_sim.models.finger import FingerParams, FingerSide, object_for
-from prosthesis_sim.models.kinematics import return_spring_torque, tip_jacobian
+from prosthesis_sim.models.kinematics import joint_friction_torque, return_spring_torque, tip_jacobian
 
 FINGER = FingerParams()
 MOTOR_SPEED = 2 * math.pi * 5.0  # NEMA 17 at ~5 rev/s with ~0.2 N m available
@@ -191,3 +191,38 @@ def test_hold_on_the_brake_loses_grip_as_the_pad_relaxes() -> None:
         assert math.isclose(forces[round(t * 1e3) - 1], predicted, rel_tol=1e-3), f"F({t} s) vs series SLS"
     assert forces[-1] < 0.98 * f0, f"the 10 s brake hold loses {1 - forces[-1] / f0:.1%} > 2 % on a creeping pad"
     assert side.state.object_relaxation > 0.0, "the relaxation lives in the integrator state"
+
+
+def test_sub_step_is_matched_to_the_stiffness_and_never_below_the_configured_one() -> None:
+    """The rigid preset (100 N/mm) keeps the configured 0.1 ms (omega h ~ 0.67); the default padded object
+    (10 N/mm) allows 0.25 ms, and the rod alone bounds a soft object's step."""
+    rigid = FingerSide(FINGER, object_preset("rigid")).substep
+    padded = FingerSide(FINGER, object_preset("rigid_padded")).substep
+    soft = FingerSide(FINGER, object_preset("soft_foam")).substep
+    assert rigid == FINGER.substep
+    assert 2.4e-4 < padded < 2.6e-4, padded
+    assert padded < soft < 5e-4, soft
+
+
+def test_matched_sub_step_tracks_the_configured_one_through_a_grasp() -> None:
+    """Close onto the default object and squeeze, once with the matched sub-step and once forced to the
+    configured 0.1 ms: contact force within 1e-4 of the grip (impact included), joint angles within 1e-3 deg."""
+    sides = [FingerSide(FINGER, object_for(FINGER)) for _ in range(2)]
+    sides[1].substep = FINGER.substep
+    x_end = sides[0].kinematics.rod_displacement(FINGER.initial_angles[0] + 0.45) + 0.002
+    force_error = angle_error = 0.0
+    for k in range(600):
+        x = min(k * 1e-3 * 0.004, x_end)
+        fast, fine = (side.advance(1e-3, x, 0.004 if x < x_end else 0.0) for side in sides)
+        force_error = max(force_error, abs(fast.normal_force - fine.normal_force))
+        angle_error = max(angle_error, *(abs(a - b) for a, b in zip(fast.positions, fine.positions, strict=True)))
+    assert fine.normal_force > 10.0, "the test must squeeze"
+    assert force_error <= 1e-4 * fine.normal_force, force_error
+    assert angle_error < math.radians(1e-3), angle_error
+
+
+def test_passive_joint_torques_are_the_spring_and_friction_laws() -> None:
+    side = FingerSide(FINGER, object_for(FINGER))
+    q, qd = [0.5, 0.7, 0.4], [0.3, -0.02, 1.5]
+    expected = return_spring_torque(FINGER, q) + joint_friction_torque(FINGER, qd)
+    assert np.allclose(side._passive_torques(q, qd), expected, rtol=1e-14, atol=0.0)

@@ -15,9 +15,14 @@ with the coupling Jacobian ``J = dq/dq1`` and the drive-rod travel ``s(q1)`` of 
 ``(q1, qd1, bristle z, relaxed indentation r)``: the last is the Maxwell branch of a viscoelastic object
 (contact.py), so a node and the in-process reference integrate it identically and a retune keeps it.
 
-Integrator: classical RK4 with a fixed sub-step (``substep``, 0.1 ms default: 10 per 1 ms macro step). The
-stiffest preset (``rigid``, 100 N/mm) puts the fastest mode near 1 kHz; RK4 at 0.1 ms stays well inside
-its stability region (omega h ~ 0.6 < 2.8) and conserves energy to < 1e-6 relative over a free swing.
+Integrator: classical RK4 with a sub-step matched to the stiffness of the rod and the object
+(:func:`matched_substep`): the longest step with ``omega_max h <= STABLE_OMEGA_H`` (0.6, well inside RK4's
+stability region, |omega h| < 2.8), where ``omega_max`` is the fastest undamped mode of the rod and the contact
+(linearised at :data:`REFERENCE_FORCE`) over the MCP range, and never shorter than ``substep`` (0.1 ms). The
+stiffest preset (``rigid``, 100 N/mm) puts the fastest mode near 1 kHz: 0.1 ms, 10 sub-steps per 1 ms macro step;
+the default ``rigid_padded`` (10 N/mm) allows 0.25 ms, 4 sub-steps. Fewer sub-steps than that change the default
+grasp's contact force by < 1e-4 relative (docs/benchmarks.md); RK4 at 0.1 ms conserves energy to < 1e-6 relative
+over a free swing.
 After each sub-step the joint stop is applied as an inelastic clamp (position held at the limit, velocity into
 the limit set to zero: exact rest at the initial angles, no stiff penalty) and the stiction bristle is cut back
 to the friction cone (slip). The hot path is plain floats: the q1-only terms come from :func:`pose_table`, a
@@ -50,7 +55,6 @@ from prosthesis_sim.models.kinematics import (
     FingerKinematics,
     FingerParams,
     Pose,
-    joint_friction_torque,
     return_spring_torque,
 )
 from prosthesis_sim.models.phalanx import ReducedFinger
@@ -122,6 +126,8 @@ class FingerSide:
         self.obj = obj
         self._center = obj.center
         self._kernel = _Kernel(self.finger, obj, self.kinematics, self._table)
+        #: the RK4 sub-step [s] this rod and object allow (module docstring)
+        self.substep = matched_substep(self.finger, obj, self._table)
 
     # --- state ----------------------------------------------------------------------------------
 
@@ -184,7 +190,7 @@ class FingerSide:
         """Integrate exactly ``dt`` [s] with the drive-rod motor end at ``x_drive + v_drive * t`` [m, m/s]."""
         if not dt > 0.0:
             raise ValueError(f"dt = {dt} s: must be positive")
-        n_sub = max(1, math.ceil(dt / self.finger.substep - 1e-9))
+        n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
         self._y, self._slipping = self._kernel.integrate(
             n_sub, dt / n_sub, self._y, self._slipping, x_drive, v_drive, self._center, self._obj_vel
         )
@@ -214,7 +220,7 @@ class FingerSide:
         qd = [j * w for j in jac]
         tip = (pose[6].real, pose[6].imag, 0.0)
         pad_force = (fn * nx + ft * tx, fn * ny + ft * ty, fn * nz)
-        efforts = self._joint_efforts(pose, w, wd, pad_force, at_stop)
+        efforts = self._joint_efforts(pose, w, wd, pad_force, at_stop, rod)
         return FingerState(
             time=self.time,
             joint_names=tuple(self.finger.joint_names),
@@ -240,6 +246,7 @@ class FingerSide:
         wd: float,
         pad_force: tuple[float, float, float],
         at_stop: bool,
+        rod: float,
     ) -> list[float]:
         """Rod torques per joint: planar Newton-Euler balance of each outboard sub-chain (see FingerState).
 
@@ -269,7 +276,7 @@ class FingerSide:
             ay += alpha * length * cp - om * om * length * sp
             jx += length * cp
             jy += length * sp
-        passive = (return_spring_torque(f, q) + joint_friction_torque(f, [j * w for j in jac])).tolist()
+        passive = self._passive_torques(q, [j * w for j in jac])
         efforts = []
         for i, (px, py) in enumerate(joints):
             inertial = sum((cx - px) * fy - (cy - py) * fx + nz for cx, cy, fx, fy, nz in coms[i:])
@@ -277,9 +284,18 @@ class FingerSide:
             efforts.append(inertial - contact - passive[i])
         if at_stop:
             # the stop on the proximal phalanx carries whatever the rod does not
-            rod_q1 = self._evaluate()[6] * pose[9]
+            rod_q1 = rod * pose[9]
             efforts[0] -= sum(j * e for j, e in zip(jac, efforts, strict=True)) - rod_q1
         return efforts
+
+    def _passive_torques(self, q: Sequence[float], qd: Sequence[float]) -> list[float]:
+        """:func:`return_spring_torque` + ``joint_friction_torque`` per joint, in plain floats (hot path;
+        the same formulas, tested against them)."""
+        f = self.finger
+        v, tanh = f.friction_velocity, math.tanh
+        return [-(k * (qi - q0) + pre) - (b * wi + mu * tanh(wi / v)) for qi, q0, k, pre, wi, b, mu in zip(
+            q, f.initial_angles, f.return_spring_stiffness, f.return_spring_preload, qd, f.joint_damping,
+            f.joint_friction, strict=True)]
 
     def energy(self) -> float:
         """Kinetic + return-spring + rod + contact/bristle elastic + gravity potential energy [J]."""
@@ -333,6 +349,31 @@ def pose_table(finger: FingerParams, kinematics: FingerKinematics, reduced: Redu
     coefficients = CubicSpline(grid, values, axis=0).c  # (power 3..0, cell, column)
     rows = [tuple(coefficients[::-1, i, :].T.ravel().tolist()) for i in range(cells)]
     return rest_cell, rows
+
+
+#: RK4 sub-step bound on the fastest undamped mode (module docstring)
+STABLE_OMEGA_H = 0.6
+#: [N] contact force at which a nonlinear contact law (exponent > 1) is linearised for the fastest mode
+REFERENCE_FORCE = 100.0
+
+
+def matched_substep(finger: FingerParams, obj: ObjectParams, table: tuple[int, list[tuple[float, ...]]]) -> float:
+    """The longest RK4 sub-step [s] with ``omega_max h <= STABLE_OMEGA_H``, never shorter than ``finger.substep``.
+
+    ``omega_max^2 = max over q1 of (k_rod s'^2 + (k_n + k_t) |dp/dq1|^2) / M_red``: rod, normal contact stiffness
+    ``k_n = n F / x`` at ``F = REFERENCE_FORCE`` (the secant of ``k x^n``; ``k`` itself for a linear law) and the
+    stiction bristle, all acting through the pad's lever ``dp/dq1``, on the reduced inertia (table nodes)."""
+    n = obj.contact_exponent
+    depth = (REFERENCE_FORCE / obj.contact_stiffness) ** (1.0 / n)
+    k_contact = n * REFERENCE_FORCE / depth + obj.tangential_stiffness
+    width = 4 * TABLE_COLUMNS
+    omega2 = 0.0
+    for row in table[1]:
+        lever, mass, tip_dx, tip_dy = row[4], row[8], row[32], row[36]  # c0 of columns 1, 2, 8, 9
+        assert len(row) == width
+        stiffness = finger.rod_stiffness * lever * lever + k_contact * (tip_dx * tip_dx + tip_dy * tip_dy)
+        omega2 = max(omega2, stiffness / mass)
+    return max(finger.substep, STABLE_OMEGA_H / math.sqrt(omega2)) if omega2 > 0.0 else finger.substep
 
 
 class _Kernel:
