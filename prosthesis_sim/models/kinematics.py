@@ -172,7 +172,8 @@ class FingerParams:
     object_position: tuple[float, ...] = param(
         (), "object centre in the palm frame; empty = the preset's position", "m"
     )
-    substep: float = positive(1.0e-4, "shortest RK4 sub-step of the finger integrator (longer where the rod and object stiffness allow, finger.py)", "s", 1.0e-3)
+    substep: float = positive(1.0e-4, "shortest RK4 sub-step of the finger integrator (longer where the rod and "
+                              "object stiffness allow: finger.py)", "s", 1.0e-3)
 
     def __post_init__(self) -> None:
         validate(self)
