@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from prosthesis_stack.bench import KEYS
+from prosthesis_stack.bench import CPU_KEYS, KEYS
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
 
@@ -27,12 +27,18 @@ def test_bench_quick_writes_the_documented_keys(ros_domain: int, tmp_path: Path)
     report = json.loads(out.read_text())
     assert set(report) == {*KEYS, "machine", "notes"}
     notes = report["notes"]
+    for key in CPU_KEYS:  # pure CPU, no graph: nothing on a loaded machine excuses a missing figure
+        assert isinstance(report[key], int | float) and report[key] > 0.0, f"{key} = {report[key]!r}: {notes.get(key)}"
     for key in KEYS:
         value = report[key]
         if value is None:
             assert isinstance(notes.get(key), str) and notes[key], f"{key} is null without a reason"
         else:
             assert isinstance(value, int | float) and math.isfinite(value), f"{key} = {value!r}"
+
+
+def test_the_pure_cpu_keys_are_keys() -> None:
+    assert set(CPU_KEYS) <= set(KEYS)
 
 
 def test_every_key_is_documented() -> None:

@@ -46,8 +46,11 @@ class Diagnostics:
         now, steps = time.monotonic(), participant.steps
         then, before = self._last
         self._last = (now, steps)
-        return {"steps": steps, "step_rate_hz": round((steps - before) / max(now - then, 1e-9), 1),
-                "stale_steps": participant.stale_steps}
+        rates: dict[str, object] = {"steps": steps, "step_rate_hz": round((steps - before) / max(now - then, 1e-9), 1),
+                                    "stale_steps": participant.stale_steps}
+        if participant.mode != "lockstep":
+            rates.update(late_steps=participant.late_steps, skipped_periods=participant.skipped_periods)
+        return rates
 
     def _rejections(self, level: int, message: str) -> Report:
         """The participant's stamped inputs that were rejected: WARN, named with the last reason (module doc)."""

@@ -393,6 +393,9 @@ class Participant:
         self._finishing: int | None = None
         self.steps = 0
         self.stale_steps = 0
+        self.period_ns = round(NS_PER_S / rate_hz)
+        self.late_steps = 0  # realtime: steps that started more than one period behind their schedule
+        self.skipped_periods = 0  # realtime: timer periods that passed without a step (a late step covers them)
         self.tick: int | None = None  # lockstep: the newest /clock time seen
         self.tick_step = 0  # lockstep: the increment of that tick over the one before
         self.fqn = node.get_fully_qualified_name()
@@ -583,7 +586,17 @@ class Participant:
             self.t_prev = now
             self._publish_initial(now)
             return
+        self._count_lateness(now - self.t_prev)
         self.current_from = self.t_prev
         self._step(self.t_prev, now)
         self.steps += 1
         self.t_prev = now
+
+    def _count_lateness(self, interval_ns: int) -> None:
+        """Realtime: a step more than one period behind (interval > 2 periods) is late; every whole period it
+        spans beyond the first is a skipped one (the wall timer does not catch up): both go to /diagnostics."""
+        periods = round(interval_ns / self.period_ns)
+        if periods > 1:
+            self.skipped_periods += periods - 1
+        if interval_ns > 2 * self.period_ns:
+            self.late_steps += 1

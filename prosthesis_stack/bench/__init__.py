@@ -19,17 +19,23 @@ from prosthesis_base import domains
 KEYS: tuple[str, ...] = (
     "plant_speedup_vs_solve_ivp",
     "sweep_speedup_vs_loop",
+    "inprocess_rtf",
     "lockstep_rtf_multiprocess",
     "lockstep_rtf_composed",
     "comms_ceiling_multiprocess_steps_per_s",
     "comms_ceiling_composed_steps_per_s",
     "hand_rtf_multiprocess",
+    "hand_rtf_composed",
     "realtime_jitter_p50_us",
     "realtime_jitter_p99_us",
+    "realtime_composed_late_fraction",
     "recorder_capture_ratio",
     "recorder_msgs_per_s",
     "recorder_vs_bare_writer",
+    "recorder_rtf_ratio",
 )
+#: keys measured in pure Python, no graph: a number in every run (test/test_bench.py)
+CPU_KEYS: tuple[str, ...] = ("plant_speedup_vs_solve_ivp", "sweep_speedup_vs_loop", "inprocess_rtf")
 
 
 @dataclass

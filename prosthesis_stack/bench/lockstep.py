@@ -169,6 +169,8 @@ def run(quick: bool) -> Section:
              "graph, composed")
     _measure(section, "hand_rtf_multiprocess", lambda: graph_rtf(GraphSpec(fingers=5), hand),
              "five-finger graph, one process per node")
+    _measure(section, "hand_rtf_composed", lambda: graph_rtf(GraphSpec(fingers=5, composed=True), hand),
+             "five-finger graph, composed")
     f = section.figures
     for kind in ("multiprocess", "composed"):
         rtf, ceiling = f.get(f"lockstep_rtf_{kind}"), f.get(f"comms_ceiling_{kind}_steps_per_s")

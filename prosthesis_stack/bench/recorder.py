@@ -13,6 +13,11 @@ the wall time of the stepping (from the commander's progress, start-up excluded)
 the graph's speed bounds. ``recorder_vs_bare_writer``: that rate / the rate of a bare
 ``rosbags.rosbag2.Writer`` loop (MCAP, same connections) writing the same messages (bytes and stamps read back
 from the bag) as fast as it can in this process; 1 / this ratio is the recorder's head-room.
+
+``recorder_rtf_ratio``: what recording costs the graph. The same lockstep grasp without recording runs just
+before and just after the recorded one (interleaved, so a change of machine load hits both sides alike); the
+figure is the recorded run's RTF / the mean RTF of the two unrecorded runs, all measured like
+:func:`prosthesis_stack.bench.lockstep.graph_rtf` (start-up excluded).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from prosthesis_stack.bench import Section
 
 STAMPED = ("motor/joint_states", "motor/command", "motor/phases", "motor/load", "brake/state", "joint_states",
            "contact/wrench", "fingertip/wrench")
-KEYS = ("recorder_capture_ratio", "recorder_msgs_per_s", "recorder_vs_bare_writer")
+KEYS = ("recorder_capture_ratio", "recorder_msgs_per_s", "recorder_vs_bare_writer", "recorder_rtf_ratio")
 
 
 def bare_writer_rate(messages: list[tuple[str, str, int, bytes]], folder: Path) -> float:
@@ -51,7 +56,7 @@ def bare_writer_rate(messages: list[tuple[str, str, int, bytes]], folder: Path) 
 
 def run(quick: bool) -> Section:
     from prosthesis_stack.bags.reader import BagReader
-    from prosthesis_stack.bench.lockstep import Sample, grasp, rate
+    from prosthesis_stack.bench.lockstep import Sample, graph_rtf, grasp, rate
     from prosthesis_stack.graph import GraphSpec
     from prosthesis_stack.graph_run import run_scenario
 
@@ -71,9 +76,11 @@ def run(quick: bool) -> Section:
             samples.append((time.monotonic(), min(c.now_ns for c in commanders.values())))
 
         try:
+            plain = [graph_rtf(GraphSpec(), duration)]
             run_scenario(spec, grasp(duration), during=during)
+            plain.append(graph_rtf(GraphSpec(), duration))
         except Exception as err:
-            section.fail(KEYS, f"recorded graph failed: {type(err).__name__}: {err}")
+            section.fail(KEYS, f"recorded or unrecorded graph failed: {type(err).__name__}: {err}")
             return section
         if not (bag / "metadata.yaml").exists():
             section.fail(KEYS, "the recorder left no closed bag (no metadata.yaml)")
@@ -106,6 +113,14 @@ def run(quick: bool) -> Section:
             return section
         recorder_rate = len(in_run) / ((end_ns / 1e9) / wall_rtf)
         bare = bare_writer_rate(messages, folder)
+        unrecorded = [x for x in plain if x is not None]
+        if unrecorded:
+            base = sum(unrecorded) / len(unrecorded)
+            section.put("recorder_rtf_ratio", wall_rtf / base)
+            section.details.append(f"recorder: RTF {wall_rtf:.3f} recorded vs {', '.join(f'{x:.3f}' for x in plain)}"
+                                   " unrecorded (before, after)")
+        else:
+            section.put("recorder_rtf_ratio", None, "the unrecorded runs gave too few progress samples")
         section.put("recorder_msgs_per_s", recorder_rate)
         section.put("recorder_vs_bare_writer", recorder_rate / bare)
         section.details.append(f"recorder: sustained {recorder_rate:.0f} msg/s at RTF {wall_rtf:.2f}; bare rosbags "

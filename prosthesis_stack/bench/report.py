@@ -18,26 +18,32 @@ from prosthesis_stack.bench import KEYS, Section, ensure_ros_env, machine
 SECTIONS: dict[str, tuple[str, ...]] = {
     "plant": ("plant_speedup_vs_solve_ivp",),
     "sweep": ("sweep_speedup_vs_loop",),
+    "inprocess": ("inprocess_rtf",),
     "lockstep": ("comms_ceiling_multiprocess_steps_per_s", "lockstep_rtf_multiprocess",
-                 "comms_ceiling_composed_steps_per_s", "lockstep_rtf_composed", "hand_rtf_multiprocess"),
-    "realtime": ("realtime_jitter_p50_us", "realtime_jitter_p99_us"),
-    "recorder": ("recorder_capture_ratio", "recorder_msgs_per_s", "recorder_vs_bare_writer"),
+                 "comms_ceiling_composed_steps_per_s", "lockstep_rtf_composed", "hand_rtf_multiprocess",
+                 "hand_rtf_composed"),
+    "realtime": ("realtime_jitter_p50_us", "realtime_jitter_p99_us", "realtime_composed_late_fraction"),
+    "recorder": ("recorder_capture_ratio", "recorder_msgs_per_s", "recorder_vs_bare_writer", "recorder_rtf_ratio"),
 }
 
 # key -> (label, unit, goal text)
 LABELS: dict[str, tuple[str, str, str]] = {
     "plant_speedup_vs_solve_ivp": ("plant RK4 vs solve_ivp (matched 1e-4 rad)", "x", ">= 10"),
     "sweep_speedup_vs_loop": ("sweep vectorized vs loop", "x", ">= 100"),
+    "inprocess_rtf": ("in-process reference RTF (jacobi, no ROS)", "", ">= 5"),
     "lockstep_rtf_multiprocess": ("lockstep RTF, one process per node", "", ">= 1.0"),
     "lockstep_rtf_composed": ("lockstep RTF, composed", "", ">= 3.0"),
     "comms_ceiling_multiprocess_steps_per_s": ("comms-only ceiling, one process per node", "steps/s", ""),
     "comms_ceiling_composed_steps_per_s": ("comms-only ceiling, composed", "steps/s", ""),
     "hand_rtf_multiprocess": ("hand (5 fingers) RTF, one process per node", "", ""),
+    "hand_rtf_composed": ("hand (5 fingers) RTF, composed", "", ">= 0.6"),
     "realtime_jitter_p50_us": ("realtime controller period error p50", "us", ""),
     "realtime_jitter_p99_us": ("realtime controller period error p99", "us", ""),
+    "realtime_composed_late_fraction": ("realtime composed plant: steps > 1 ms late", "", "<= 0.01"),
     "recorder_capture_ratio": ("recorder capture ratio", "", "1.0"),
     "recorder_msgs_per_s": ("recorder sustained throughput", "msg/s", ""),
     "recorder_vs_bare_writer": ("recorder / bare rosbags Writer", "", ""),
+    "recorder_rtf_ratio": ("lockstep RTF recorded / unrecorded", "", ""),
 }
 
 
