@@ -44,15 +44,21 @@ def test_split_run_stays_finite(pair: tuple[str, SimResult, SimResult]) -> None:
         assert np.isfinite(jacobi[column]).all(), f"{name}: {column} must stay finite with a one-step delay"
 
 
+#: what README.md quotes for the co-simulation error (measured 2026-12-18: force 0.006-0.072 %, angles
+#: 0.0023-0.0026 deg, onset the same step, for every preset)
+FORCE_TOLERANCE = 1e-3  # relative, final grip force (floor 2 mN for a motor that does not grip)
+ANGLE_TOLERANCE_DEG = 0.01
+
+
 def test_split_run_agrees_with_the_monolithic_reference(pair: tuple[str, SimResult, SimResult]) -> None:
     name, jacobi, mono = pair
     f_j, f_m = jacobi["contact_force"][-1], mono["contact_force"][-1]
-    assert abs(f_j - f_m) <= max(0.01 * f_m, 0.02), f"{name}: final grip force within 1 % ({f_j} vs {f_m} N)"
-    worst = float(np.max(np.abs(jacobi.joint_positions - mono.joint_positions)))
-    assert math.degrees(worst) <= 0.5, f"{name}: joint angles within 0.5 deg (worst {math.degrees(worst):.4f})"
+    assert abs(f_j - f_m) <= max(FORCE_TOLERANCE * f_m, 2e-3), f"{name}: grip force within 0.1 % ({f_j} vs {f_m} N)"
+    worst = math.degrees(float(np.max(np.abs(jacobi.joint_positions - mono.joint_positions))))
+    assert worst <= ANGLE_TOLERANCE_DEG, f"{name}: joint angles within {ANGLE_TOLERANCE_DEG} deg (worst {worst:.4f})"
     onset_j = int(np.argmax(jacobi["contact_force"] > 1e-3))
     onset_m = int(np.argmax(mono["contact_force"] > 1e-3))
-    assert abs(onset_j - onset_m) <= 2, f"{name}: contact onset within two macro steps"
+    assert onset_j == onset_m, f"{name}: contact onset at the same macro step ({onset_j} vs {onset_m})"
     assert transitions(jacobi.states) == transitions(mono.states), f"{name}: the controller walks the same states"
 
 

@@ -130,7 +130,8 @@ def test_two_lockstep_runs_are_bit_identical(runs: dict[str, Observed]) -> None:
 def test_composed_and_multiprocess_graphs_are_bit_identical(runs: dict[str, Observed]) -> None:
     a, b = runs["multi_a"], runs["composed"]
     assert b.commander.watch.states == a.commander.watch.states
-    for key in ("contact_force", "motor_angle", "joints"):
+    assert set(b.commander.watch.series) == set(a.commander.watch.series)
+    for key in a.commander.watch.series:  # every state topic the watcher decodes
         sa, sb = a.series(key), b.series(key)
         differing = [t for t in common(sa, sb) if sa[t] != sb[t]]
         assert not differing, f"{key}: one process or six, the lockstep data flow is the same"
