@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import Any, Generic, Protocol, TypeVar
+from typing import Any, ClassVar, Generic, Protocol, TypeVar
 
 from builtin_interfaces.msg import Time
 from rclpy.clock import Clock
@@ -96,6 +96,12 @@ def stamp_to_ns(stamp: Time) -> int:
 
 def ns_to_stamp(t_ns: int) -> Time:
     return Time(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
+
+
+def set_stamp(stamp: Time, t_ns: int) -> Time:
+    """``stamp`` set to ``t_ns`` in place (no new message object)."""
+    stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
+    return stamp
 
 
 def steady_clock() -> Clock:
@@ -330,6 +336,40 @@ StepFn = Callable[[int, int], None]
 Judge = Callable[[int], str | None]
 
 
+class _ClockFanout:
+    """``/clock`` taken once per process (per rclpy context): one subscription, hosted by the first lockstep
+    participant's node, hands every tick to each participant of the context in the order they joined, and each
+    feeds its node's ``use_sim_time`` clock (whose own ``/clock`` subscription it removes). Composed, a tick is one
+    delivery instead of two per node; values are unchanged (a step reads only stamped inputs)."""
+
+    _by_context: ClassVar[dict[int, _ClockFanout]] = {}
+
+    def __init__(self, host: Node) -> None:
+        self.host = host
+        self.members: list[Participant] = []
+        self.subscription = host.create_subscription(ClockMsg, "/clock", guarded(host, self._on_clock), SYNC_QOS)
+
+    @classmethod
+    def join(cls, participant: Participant) -> None:
+        node = participant.node
+        key = id(node.context)
+        for old in [k for k, f in cls._by_context.items() if not f.host.context.ok()]:
+            del cls._by_context[old]
+        fanout = cls._by_context.get(key)
+        if fanout is None or not fanout.alive():
+            fanout = cls._by_context[key] = _ClockFanout(node)
+        fanout.members = [p for p in fanout.members if p.alive()]
+        fanout.members.append(participant)
+
+    def alive(self) -> bool:
+        """The host node still holds the subscription (a destroyed node has none) and its context runs."""
+        return self.host.context.ok() and self.subscription in self.host.subscriptions
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        for member in list(self.members):
+            member.on_clock(msg)
+
+
 class Gate(Protocol):
     """What a :class:`Participant` needs of an input it waits for: a :class:`StampedInput`, or a topic the
     recorder takes raw."""
@@ -405,7 +445,9 @@ class Participant:
         if mode == "lockstep":
             self._done_pub = node.create_publisher(TimeReference, DONE_TOPIC, SYNC_QOS)
             self._ack_pub = node.create_publisher(TimeReference, ACK_TOPIC, SYNC_QOS)
-            node.create_subscription(ClockMsg, "/clock", guarded(node, self._on_clock), SYNC_QOS)
+            self._done_msg = TimeReference(source=self.fqn)
+            self._time_source = self._adopt_time_source()
+            _ClockFanout.join(self)
             node.create_subscription(String, LOST_TOPIC, guarded(node, self._on_lost), LATCHED_QOS)
             if self.events:
                 node.create_subscription(TimeReference, ACK_TOPIC, guarded(node, self._on_ack), SYNC_QOS)
@@ -461,6 +503,27 @@ class Participant:
             inp.release_held(self._judge_at_tick)
 
     # --- lockstep
+    def _adopt_time_source(self) -> Any:
+        """The node's ``use_sim_time`` TimeSource, without its own ``/clock`` subscription: this participant feeds
+        it each tick before it steps (rclpy keeps the TimeSource private; without one, nothing to feed)."""
+        source = getattr(self.node, "_time_source", None)
+        subscription = getattr(source, "_clock_sub", None)
+        if subscription is not None:
+            self.node.destroy_subscription(subscription)
+            source._clock_sub = None  # type: ignore[union-attr]
+        return source
+
+    def alive(self) -> bool:
+        """The node still has its lockstep publishers (a destroyed node has none)."""
+        return self._done_pub in self.node.publishers
+
+    def on_clock(self, msg: ClockMsg) -> None:
+        """A ``/clock`` tick (from the process's one subscription)."""
+        source = self._time_source
+        if source is not None and getattr(source, "_clock_sub", None) is None:
+            source.clock_callback(msg)
+        self._on_clock(msg)
+
     def _on_clock(self, msg: ClockMsg) -> None:
         t = stamp_to_ns(msg.clock)
         self._new_tick(t)
@@ -574,9 +637,9 @@ class Participant:
         return all(settled)
 
     def _send_done(self, t_ns: int) -> None:
-        msg = TimeReference(source=self.fqn)
-        msg.header.stamp = ns_to_stamp(t_ns)
-        msg.time_ref = msg.header.stamp
+        msg = self._done_msg  # filled in place: publish serializes at once
+        set_stamp(msg.header.stamp, t_ns)
+        set_stamp(msg.time_ref, t_ns)
         self._done_pub.publish(msg)
 
     # --- realtime

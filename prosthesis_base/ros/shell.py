@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from prosthesis_base.params import specs
-from prosthesis_base.ros.lockstep import EventPublisher, Participant, StampedInput, ns_to_stamp
+from prosthesis_base.ros.lockstep import EventPublisher, Participant, StampedInput, set_stamp
 from prosthesis_base.ros.parameters import LiveParameters, declare
 from prosthesis_base.shell_params import ShellParams
 
@@ -71,12 +71,22 @@ def joint_state(names: Sequence[str], frame_id: str) -> JointState:
 
 def fill_joint_state(msg: JointState, t_ns: int, position: Sequence[float], velocity: Sequence[float],
                      effort: Sequence[float]) -> JointState:
-    """``msg`` stamped ``t_ns`` with the given values (floats), ready to publish."""
-    msg.header.stamp = ns_to_stamp(t_ns)
-    msg.position = [float(x) for x in position]
-    msg.velocity = [float(x) for x in velocity]
-    msg.effort = [float(x) for x in effort]
+    """``msg`` stamped ``t_ns`` with the given values (floats), ready to publish: filled in place (the stamp and the
+    arrays of :func:`joint_state` are reused; publish serializes at once, so the next step may overwrite them)."""
+    set_stamp(msg.header.stamp, t_ns)
+    _fill(msg, "position", position)
+    _fill(msg, "velocity", velocity)
+    _fill(msg, "effort", effort)
     return msg
+
+
+def _fill(msg: JointState, field: str, values: Sequence[float]) -> None:
+    array = getattr(msg, field)
+    if len(array) != len(values):
+        setattr(msg, field, [float(x) for x in values])
+        return
+    for i, x in enumerate(values):
+        array[i] = x
 
 
 def wrench(frame_id: str) -> WrenchStamped:

@@ -39,6 +39,7 @@ from prosthesis_base.ros.lockstep import (
     NS_PER_S,
     SYNC_QOS,
     ns_to_stamp,
+    set_stamp,
     stamp_to_ns,
     steady_clock,
 )
@@ -74,6 +75,7 @@ class SimClock(Node):
         self._sim_start = self.t_ns
         self._held = False
         self._finished_sent = False
+        self._clock_msg = ClockMsg()  # filled in place each tick: publish serializes at once
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
         self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
         self._lost_pub = self.create_publisher(String, LOST_TOPIC, LATCHED_QOS)
@@ -91,7 +93,8 @@ class SimClock(Node):
         self.end_ns = round(p.end_time * NS_PER_S) if p.end_time else None
 
     def _publish(self) -> None:
-        self._pub.publish(ClockMsg(clock=ns_to_stamp(self.t_ns)))
+        set_stamp(self._clock_msg.clock, self.t_ns)
+        self._pub.publish(self._clock_msg)
         self._published_wall = time.monotonic()
 
     def _on_done(self, msg: TimeReference) -> None:
