@@ -24,7 +24,10 @@ SECTIONS: dict[str, tuple[str, ...]] = {
                  "hand_rtf_composed"),
     "realtime": ("realtime_jitter_p50_us", "realtime_jitter_p99_us", "realtime_composed_late_fraction"),
     "recorder": ("recorder_capture_ratio", "recorder_msgs_per_s", "recorder_vs_bare_writer", "recorder_rtf_ratio"),
+    "step": (),
 }
+#: sections run only when named in ``--only`` (detail lines, no keys; several minutes of graph runs)
+OPT_IN = frozenset({"step"})
 
 # key -> (label, unit, goal text)
 LABELS: dict[str, tuple[str, str, str]] = {
@@ -56,7 +59,7 @@ def run_all(quick: bool, only: Sequence[str] | None = None,
     notes: dict[str, str] = {}
     details: list[str] = []
     for name, keys in SECTIONS.items():
-        if only and name not in only:
+        if (only and name not in only) or (not only and name in OPT_IN):
             for key in keys:
                 figures[key], notes[key] = None, f"section {name} not run (--only)"
             continue
