@@ -1,21 +1,25 @@
 """Golden bags for ``prosthesis regress``: record the standard scenarios through the real lockstep graph.
 
-``python -m prosthesis_stack.bags.golden OUTDIR [--scenario NAME ...] [--decimate N]`` writes one bag per
-scenario into ``OUTDIR/<name>`` (rosbag2, MCAP with zstd chunk compression, readable by ``ros2 bag``):
+``python -m prosthesis_stack.bags.golden [OUTDIR] [--scenario NAME ...] [--decimate N] [--replace]`` writes one bag
+per scenario into ``OUTDIR/<name>`` (default ``test/data``; rosbag2, MCAP with zstd chunk compression, readable by
+``ros2 bag``); ``--replace`` re-records bags that exist (each is swapped in only once it is complete):
 
-1. the scenario runs through :func:`record_scenario` (``run_scenario`` with ``GraphSpec(record=...)``): the
-   recorder is a lockstep participant, so the bag holds every step from t_0 to the end, stamped by
-   ``header.stamp`` (see :mod:`prosthesis_stack.nodes.bag_recorder`);
-2. :func:`compact` rewrites it small: the contract topics of the finger (not ``/diagnostics``), stamped state
-   topics and ``/clock`` every ``decimate``-th step (plus the last step), unstamped per-step topics
-   (``grasp/state``, ``brake/command``, ``motor/enable``) only when their value changes, every
-   ``grasp/command`` (the input ``regress`` replays). ``regress`` aligns by stamp, so it compares the fresh
-   full-rate run at the golden's steps.
+1. the scenario runs through the lockstep graph (composed in one process unless ``--processes``: the lockstep
+   makes both bit-identical, composed is faster) driven by the same
+   :class:`~prosthesis_stack.nodes.lockstep_replayer.Replayer` that ``regress`` replays it with: its
+   ``grasp/command`` values at their steps and its parameter changes (``GoldenCase.sets``) at their steps; the
+   recorder is a lockstep participant, so the bag holds every step from t_0 to the end;
+2. :func:`compact` rewrites it small, topic by topic (:func:`topic_policies`, stored in the metadata):
+   ``every`` step for the stamped topics between the controller and the plant (``fingertip/wrench``,
+   ``motor/joint_states``, ``motor/driver``, ``brake/state``, ``motor/command``: what ``regress --open-loop``
+   replays), every ``decimate``-th step (plus the last) for the other stamped topics and ``/clock``, ``changes``
+   only for the unstamped per-step topics (``grasp/state``, ``grasp/target``, ``brake/command``,
+   ``motor/enable``), ``all`` of ``grasp/command`` and ``/parameter_events``.
 
-The scenario, the decimation and the graph's parameter overrides are stored in metadata.yaml ``custom_data``
-(``prosthesis_stack.golden.*``). ``regress`` reads the inputs from the messages themselves and runs the fresh
-graph with the recorded overrides (``OVERRIDES_KEY``), so a golden of a non-default configuration replays in
-that configuration.
+metadata.yaml ``custom_data`` (``prosthesis_stack.golden.*``) says what made the bag: ``scenario``, ``decimation``,
+``policies``, ``overrides`` (what ``regress`` runs the fresh graph with), ``parameters`` (every node's full
+parameter set as launched), ``commit`` (``git describe --always --dirty`` of the source tree, or ``unknown``),
+``command`` (the command line) and ``namespace``.
 """
 
 from __future__ import annotations
@@ -23,10 +27,12 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import shutil
+import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
-from dataclasses import replace
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -35,7 +41,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
 from prosthesis_stack import registry
-from prosthesis_stack.bags.reader import BagError, BagReader
+from prosthesis_stack.bags.reader import BagError, BagReader, RawMessage
+from prosthesis_stack.bags.recording import is_stamped
 from prosthesis_stack.bags.topics import default_topics, resolve_name
 from prosthesis_stack.bags.writer import jazzy_typestore
 from prosthesis_stack.reference import Scenario
@@ -45,78 +52,143 @@ if TYPE_CHECKING:
     from prosthesis_stack.graph_run import GraphRun
 
 NS_PER_S = 1_000_000_000
+DEFAULT_OUTDIR = Path(__file__).resolve().parents[2] / "test" / "data"
+
+
+@dataclass(frozen=True)
+class GoldenCase:
+    """One golden scenario: its commands, the overrides it is recorded with (the command line's ``--set`` wins)
+    and the parameter changes made during the run: ``(time [s], node, parameter, value)``."""
+
+    scenario: Scenario
+    overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
+    sets: tuple[tuple[float, str, str, Any], ...] = ()
+
 
 #: the standard scenarios, shortened so a regress run takes seconds (same shapes as prosthesis_stack.reference)
-GOLDEN_SCENARIOS: dict[str, Scenario] = {
-    # close to 20 N (HOLDING at ~0.79 s), release at 1.0 s, OPEN again at ~1.68 s
-    "grasp_hold_release": Scenario(duration=1.8, commands=((0.05, 20.0), (1.0, 0.0)), name="grasp_hold_release"),
-    # close to the 70 N limit: HOLDING at ~1.2 s
-    "max_grip": Scenario(duration=1.4, commands=((0.05, 70.0),), name="max_grip"),
-    # a creeping foam (GOLDEN_OVERRIDES): HOLDING at ~1.1 s, one re-squeeze at ~2.7 s, release at 3.4 s
-    "hold_creep": Scenario(duration=3.6, commands=((0.05, 20.0), (3.4, 0.0)), name="hold_creep"),
+GOLDEN_CASES: dict[str, GoldenCase] = {
+    # close to 20 N, hold, release at 1.0 s; at 0.9 s (holding) the brake's friction is raised at run time
+    "grasp_hold_release": GoldenCase(
+        Scenario(duration=1.8, commands=((0.05, 20.0), (1.0, 0.0)), name="grasp_hold_release"),
+        sets=((0.9, "brake", "friction_coefficient", 0.33),)),
+    # close to the 70 N limit
+    "max_grip": GoldenCase(Scenario(duration=1.4, commands=((0.05, 70.0),), name="max_grip")),
+    # a creeping foam: hold, re-squeeze, release at 3.4 s
+    "hold_creep": GoldenCase(Scenario(duration=3.6, commands=((0.05, 20.0), (3.4, 0.0)), name="hold_creep"),
+                             overrides={"phalanx_dynamics": {"object": "firm_foam"}}),
 }
-#: parameter overrides a golden scenario is recorded with (the command line's --set wins)
-GOLDEN_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {"hold_creep": {"phalanx_dynamics": {"object": "firm_foam"}}}
+GOLDEN_SCENARIOS: dict[str, Scenario] = {name: case.scenario for name, case in GOLDEN_CASES.items()}
+GOLDEN_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
+    n: c.overrides for n, c in GOLDEN_CASES.items() if c.overrides}
 
-OVERRIDES_KEY = "prosthesis_stack.golden.overrides"  # custom_data: JSON {node: {param: value}}
+KEY = "prosthesis_stack.golden."
+OVERRIDES_KEY = KEY + "overrides"  # custom_data: JSON {node: {param: value}}
+POLICIES_KEY = KEY + "policies"  # custom_data: JSON {topic: policy}
 DEFAULT_DECIMATION = 5
 #: unstamped per-step topics: a golden bag keeps their changes only
-EVENT_TOPICS = ("grasp/state", "brake/command", "motor/enable")
+EVENT_TOPICS = ("grasp/state", "grasp/target", "brake/command", "motor/enable")
+#: recorded for regress beyond the recorder's default list
+EXTRA_TOPICS = ("motor/driver", "grasp/target")
+POLICIES = ("all", "every", "decimate", "changes")
 
 
 def recorded_topics(namespace: str) -> list[str]:
-    """What a regress/golden run records: the recorded interface topics of ``namespace`` and /clock, no
-    /diagnostics."""
-    return [name for name in default_topics(namespace) if name != "/diagnostics"]
+    """What a regress/golden run records: the recorded interface topics of ``namespace`` (``/clock`` and
+    ``/parameter_events`` among them) and :data:`EXTRA_TOPICS`, no ``/diagnostics`` (wall-clock paced)."""
+    names = [name for name in default_topics(namespace) if name != "/diagnostics"]
+    return names + [resolve_name(t, namespace) for t in EXTRA_TOPICS if resolve_name(t, namespace) not in names]
+
+
+def boundary_topics() -> tuple[str, ...]:
+    """Relative names of the stamped per-step topics between the controller and the plant (either way)."""
+    controller = registry.executable(registry.controller_node())
+    plant = registry.with_role("plant")
+    produced_by_plant = {t.name for e in plant for t in e.publishes}
+    consumed_by_plant = {t.name for e in plant for t in e.subscribes}
+    crossing = [t for t in controller.subscribes if t.name in produced_by_plant]
+    crossing += [t for t in controller.publishes if t.name in consumed_by_plant]
+    return tuple(t.name for t in crossing if t.per_step and is_stamped(t.msgtype))
+
+
+def topic_policies(namespace: str) -> dict[str, str]:
+    """Fully qualified topic -> how a golden keeps it (module docstring)."""
+    every = {resolve_name(t, namespace) for t in boundary_topics()}
+    changes = {resolve_name(t, namespace) for t in EVENT_TOPICS}
+    keep_all = {resolve_name("grasp/command", namespace), "/parameter_events"}
+    out = {}
+    for topic in recorded_topics(namespace):
+        out[topic] = ("all" if topic in keep_all else "every" if topic in every else
+                      "changes" if topic in changes else "decimate")
+    return out
 
 
 def record_scenario(spec: GraphSpec, scenario: Scenario, *, diagnostics: bool = False, patience: float = 60.0,
                     **kwargs: Any) -> GraphRun:
-    """:func:`~prosthesis_stack.graph_run.run_scenario` (which stops the graph only once every participant,
-    the recorder included, finished the last step) with the recording and timeouts a golden bag needs.
-
-    ``spec.record`` must be set; the recorder records :func:`recorded_topics` (with ``diagnostics``: its
-    default list, /diagnostics included) unless ``spec.overrides`` names its ``topics``. ``patience`` [s]
-    raises the wall-clock timeouts of the lockstep (sim_clock ``participant_timeout``, every node's and the
-    recorder's ``input_timeout``) unless ``spec.overrides`` sets them: on a loaded machine a process can stall
-    for seconds, and a node that steps without a late input (or a dropped participant) is no longer
-    deterministic, which is what a golden or a regression run needs.
-    """
+    """:func:`~prosthesis_stack.graph_run.run_scenario` with the recording (``spec.record`` must be set:
+    :func:`recorded_topics`, or with ``diagnostics`` the recorder's default list) and the raised timeouts
+    (:func:`~prosthesis_stack.bags.regress.drive.patient`) a deterministic recording needs."""
+    from prosthesis_stack.bags.regress.drive import patient
     from prosthesis_stack.graph_run import run_scenario
 
     if not spec.record:
         msg = "record_scenario needs GraphSpec.record"
         raise ValueError(msg)
-    overrides = {k: dict(v) for k, v in spec.overrides.items()}
-    (recorder,) = registry.names("recorder")
-    (clock,) = registry.names("clock")
-    rec = overrides.setdefault(recorder, {})
-    rec.setdefault("input_timeout", patience)
-    overrides.setdefault(clock, {}).setdefault("participant_timeout", patience)
-    for node in registry.names(*registry.FINGER_ROLES):
-        overrides.setdefault(node, {}).setdefault("input_timeout", patience)
-    if not diagnostics:
-        rec.setdefault("topics", [t for ns in spec.namespaces() for t in recorded_topics(ns)])
-    return run_scenario(replace(spec, overrides=overrides), scenario, **kwargs)
+    topics = [] if diagnostics else [t for ns in spec.namespaces() for t in recorded_topics(ns)]
+    return run_scenario(patient(spec, topics, patience), scenario, **kwargs)
+
+
+class Compactor:
+    """Decides message by message what a golden keeps (``policies``: topic -> policy; topics not named: all)."""
+
+    def __init__(self, policies: dict[str, str], *, decimate: int, step_ns: int, end_ns: int) -> None:
+        if decimate < 1:
+            msg = f"decimate = {decimate} must be >= 1"
+            raise ValueError(msg)
+        unknown = sorted(set(policies.values()) - set(POLICIES))
+        if unknown:
+            msg = f"unknown topic policy {', '.join(unknown)}; policies are {', '.join(POLICIES)}"
+            raise ValueError(msg)
+        self.policies = policies
+        self.keep_every = decimate * step_ns
+        self.end_ns = end_ns
+        self._last: dict[str, bytes] = {}
+        self._last_stamp: dict[str, int] = {}
+
+    def keeps(self, topic: str, t_ns: int, data: bytes) -> bool:
+        policy = self.policies.get(topic, "all")
+        if policy == "changes":
+            if self._last.get(topic) == data:
+                return False
+            self._last[topic] = data
+            return True
+        if policy in ("every", "decimate"):
+            if self._last_stamp.get(topic) == t_ns:  # a start-up repeat of t_0 the recorder did not drop
+                return False
+            self._last_stamp[topic] = t_ns
+        if policy == "decimate":
+            return t_ns % self.keep_every == 0 or t_ns == self.end_ns
+        return True
+
+    def filter(self, messages: Iterator[RawMessage]) -> Iterator[RawMessage]:
+        """The messages kept, up to ``end_ns``."""
+        for m in messages:
+            if m.timestamp_ns <= self.end_ns and self.keeps(m.topic, m.timestamp_ns, m.data):
+                yield m
 
 
 def compact(src: Path | str, dst: Path | str, *, namespace: str = "/finger", decimate: int = DEFAULT_DECIMATION,
-            custom: dict[str, str] | None = None) -> dict[str, int]:
+            custom: dict[str, str] | None = None, end_ns: int | None = None) -> dict[str, int]:
     """Rewrite bag ``src`` into a small MCAP bag ``dst`` (see the module docstring); topic -> messages kept."""
-    if decimate < 1:
-        msg = f"decimate = {decimate} must be >= 1"
-        raise ValueError(msg)
-    wanted = set(recorded_topics(namespace))
-    events = {resolve_name(t, namespace) for t in EVENT_TOPICS}
-    commands = resolve_name("grasp/command", namespace)
+    policies = topic_policies(namespace)
     with BagReader(src) as reader:
-        conns = [c for c in reader.connections if c.topic in wanted]
-        end_ns = max((m.timestamp_ns for m in reader.raw_messages([c.topic for c in conns])), default=0)
-        step_ns = _step_ns(reader)
-        keep_every = decimate * step_ns
+        conns = [c for c in reader.connections if c.topic in policies]
+        last = max((m.timestamp_ns for m in reader.raw_messages([c.topic for c in conns])), default=0)
+        compactor = Compactor(policies, decimate=decimate, step_ns=step_ns(reader),
+                              end_ns=last if end_ns is None else end_ns)
         writer = Writer(Path(dst), version=9, storage_plugin=StoragePlugin.MCAP)
         writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        for key, value in (custom or {}).items():
+        kept = {c.topic: policies[c.topic] for c in conns}
+        for key, value in {**(custom or {}), POLICIES_KEY: json.dumps(kept, sort_keys=True)}.items():
             writer.set_custom_data(key, value)
         writer.open()
         try:
@@ -127,14 +199,7 @@ def compact(src: Path | str, dst: Path | str, *, namespace: str = "/finger", dec
                 out[conn.topic] = writer.add_connection(conn.topic, conn.msgtype, typestore=jazzy_typestore(),
                                                         offered_qos_profiles=qos)
             counts = dict.fromkeys(out, 0)
-            last: dict[str, bytes] = {}
-            for m in reader.raw_messages(list(out)):
-                if m.topic in events:
-                    if last.get(m.topic) == m.data:
-                        continue
-                    last[m.topic] = m.data
-                elif m.topic != commands and m.timestamp_ns % keep_every and m.timestamp_ns != end_ns:
-                    continue
+            for m in compactor.filter(reader.raw_messages(list(out))):
                 writer.write(out[m.topic], m.timestamp_ns, m.data)
                 counts[m.topic] += 1
         finally:
@@ -142,37 +207,68 @@ def compact(src: Path | str, dst: Path | str, *, namespace: str = "/finger", dec
     return counts
 
 
-def _step_ns(reader: BagReader) -> int:
+def step_ns(reader: BagReader) -> int:
     """The lockstep step of a bag: the smallest difference between consecutive /clock messages (1 ms)."""
     stamps = [m.timestamp_ns for m, _ in zip(reader.raw_messages(["/clock"]), range(50), strict=False)]
     diffs = [b - a for a, b in itertools.pairwise(stamps) if b > a]
     return min(diffs) if diffs else 1_000_000
 
 
-def make_golden(outdir: Path | str, name: str, scenario: Scenario, *, decimate: int = DEFAULT_DECIMATION,
-                namespace: str = "/finger", log_dir: str | None = None, composed: bool = False,
-                overrides: dict[str, dict[str, Any]] | None = None,
-                progress: Callable[[str], None] = print) -> Path:
-    """Record ``scenario`` through the lockstep graph and write the compact golden bag ``outdir/name``."""
+def source_commit() -> str:
+    """``git describe --always --dirty`` of the tree this package runs from, or ``unknown`` (an install)."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        done = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
+                              capture_output=True, text=True, timeout=10, check=False)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return done.stdout.strip() if done.returncode == 0 and done.stdout.strip() else "unknown"
+
+
+def make_golden(outdir: Path | str, name: str, case: GoldenCase, *, decimate: int = DEFAULT_DECIMATION,
+                namespace: str = "/finger", log_dir: str | None = None, composed: bool = True,
+                overrides: dict[str, dict[str, Any]] | None = None, replace_existing: bool = False,
+                command: str = "", progress: Callable[[str], None] = print) -> Path:
+    """Record ``case`` through the lockstep graph and write the compact golden bag ``outdir/name`` (with
+    ``replace_existing`` an existing one is swapped for it once the new bag is complete)."""
+    from prosthesis_stack.bags.regress.drive import patient, run_replay
+    from prosthesis_stack.bags.regress.plan import plan_from_scenario, step_topics
     from prosthesis_stack.graph import GraphSpec
 
     dst = Path(outdir) / name
-    if dst.exists():
-        msg = f"{dst} exists; remove it first"
+    if dst.exists() and not replace_existing:
+        msg = f"{dst} exists; remove it first or give --replace"
         raise FileExistsError(msg)
-    with tempfile.TemporaryDirectory(prefix="prosthesis_golden_") as tmp:
+    recorded = {node: dict(values) for node, values in case.overrides.items()}
+    for node, values in (overrides or {}).items():
+        recorded.setdefault(node, {}).update(values)
+    scenario = case.scenario
+    with tempfile.TemporaryDirectory(prefix=f".{name}_", dir=Path(outdir)) as tmp:
         raw = Path(tmp) / "raw"
-        spec = GraphSpec(record=str(raw), namespace=namespace, log_dir=log_dir, composed=composed,
-                         overrides=dict(overrides or {}))
-        run = record_scenario(spec, scenario)
+        spec = patient(GraphSpec(record=str(raw), namespace=namespace, log_dir=log_dir, composed=composed,
+                                 overrides=recorded), recorded_topics(namespace), step_topics=step_topics("closed"))
+        plan = plan_from_scenario(scenario.commands, case.sets, namespace, scenario.duration, step=spec.step)
+        run = run_replay(spec, plan)
+        refused = [r for r in run.parameter_sets if not all(r.successful)]
+        if refused:
+            msg = f"{name}: parameter change refused: {refused[0].node} {refused[0].names}: {refused[0].reasons}"
+            raise ValueError(msg)
         custom = {
-            "prosthesis_stack.golden.scenario": json.dumps(
-                {"name": name, "duration": scenario.duration, "commands": [list(c) for c in scenario.commands]}),
-            "prosthesis_stack.golden.decimation": str(decimate),
-            "prosthesis_stack.golden.namespace": namespace,
-            OVERRIDES_KEY: json.dumps(overrides or {}, sort_keys=True),
+            KEY + "scenario": json.dumps({"name": name, "duration": scenario.duration,
+                                          "commands": [list(c) for c in scenario.commands],
+                                          "sets": [list(c) for c in case.sets]}),
+            KEY + "decimation": str(decimate),
+            KEY + "namespace": namespace,
+            OVERRIDES_KEY: json.dumps(recorded, sort_keys=True),
+            KEY + "parameters": json.dumps(run.launched, sort_keys=True, default=str),
+            KEY + "commit": source_commit(),
+            KEY + "command": command or f"make_golden({name!r})",
         }
-        counts = compact(raw, dst, namespace=namespace, decimate=decimate, custom=custom)
+        new = Path(tmp) / name
+        counts = compact(raw, new, namespace=namespace, decimate=decimate, custom=custom, end_ns=plan.end_ns)
+        if dst.exists():
+            shutil.rmtree(dst)
+        new.rename(dst)
     size = sum(f.stat().st_size for f in dst.iterdir())
     progress(f"{dst}: {scenario.duration} s of sim time in {run.wall_time:.1f} s wall, "
              f"{sum(counts.values())} messages, {size / 1024:.0f} KiB")
@@ -183,31 +279,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m prosthesis_stack.bags.golden``: record the golden bags; exit 2 on an unusable input."""
     parser = argparse.ArgumentParser(prog="python -m prosthesis_stack.bags.golden", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("outdir", help="folder for the golden bags (one bag directory per scenario)")
-    parser.add_argument("--scenario", action="append", choices=sorted(GOLDEN_SCENARIOS),
+    parser.add_argument("outdir", nargs="?", default=str(DEFAULT_OUTDIR),
+                        help="folder for the golden bags, one bag directory per scenario (default: test/data)")
+    parser.add_argument("--scenario", action="append", choices=sorted(GOLDEN_CASES),
                         help="scenario to record (repeatable; default: all)")
+    parser.add_argument("--replace", action="store_true", help="re-record bags that exist (swapped in when complete)")
     parser.add_argument("--decimate", type=int, default=DEFAULT_DECIMATION,
-                        help=f"keep every N-th step of the state topics (default {DEFAULT_DECIMATION})")
+                        help=f"keep every N-th step of the decimated topics (default {DEFAULT_DECIMATION})")
     parser.add_argument("--log-dir", help="keep the node logs here")
-    parser.add_argument("--composed", action="store_true", help="run the graph in one process (same results)")
+    parser.add_argument("--processes", action="store_true",
+                        help="one process per node (default: composed in one process; lockstep: same bags)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="parameter override for the graph, stored in the bag for regress (repeatable)")
     args = parser.parse_args(argv)
     from prosthesis_base.ros.runtime import default_to_loopback
+    from prosthesis_stack.graph_run import GraphError
     from prosthesis_stack.overrides import parse_overrides
 
     default_to_loopback()
     Path(args.outdir).mkdir(parents=True, exist_ok=True)
+    command = " ".join(["python -m prosthesis_stack.bags.golden", *(argv if argv is not None else sys.argv[1:])])
     try:
         overrides = parse_overrides(args.overrides)
-        for name in args.scenario or sorted(GOLDEN_SCENARIOS):
-            recorded = {node: dict(values) for node, values in GOLDEN_OVERRIDES.get(name, {}).items()}
-            for node, values in overrides.items():
-                recorded.setdefault(node, {}).update(values)
-            make_golden(args.outdir, name, GOLDEN_SCENARIOS[name], decimate=args.decimate, log_dir=args.log_dir,
-                        composed=args.composed, overrides=recorded)
-    except (BagError, FileExistsError, ValueError) as err:
-        print(f"golden: error: {err}", file=sys.stderr)
+        for name in args.scenario or sorted(GOLDEN_CASES):
+            make_golden(args.outdir, name, GOLDEN_CASES[name], decimate=args.decimate, log_dir=args.log_dir,
+                        composed=not args.processes, overrides=overrides, replace_existing=args.replace,
+                        command=command)
+    except (BagError, FileExistsError, ValueError, GraphError) as err:
+        print(f"golden: error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
     return 0
 

@@ -12,7 +12,7 @@ import prosthesis_stack.bags.regress as package
 from prosthesis_stack.bags.reader import BagError
 from prosthesis_stack.bags.regress.errors import RegressError
 from prosthesis_stack.bags.regress.report import format_report, report_json
-from prosthesis_stack.bags.regress.run import regress_golden
+from prosthesis_stack.bags.regress.run import PROFILES, regress_golden
 from prosthesis_stack.bags.regress.tolerances import load_tolerances
 from prosthesis_stack.overrides import OverrideError, parse_overrides
 
@@ -20,7 +20,14 @@ from prosthesis_stack.overrides import OverrideError, parse_overrides
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``prosthesis regress``."""
     parser.add_argument("golden", help="golden rosbag2 bag directory")
-    parser.add_argument("--tolerance-file", help="YAML/JSON tolerance table (merged into the defaults)")
+    parser.add_argument("--profile", choices=PROFILES,
+                        help="exact (default): every field bit for bit; behaviour: the outcome tolerances")
+    parser.add_argument("--tolerances", "--tolerance-file", dest="tolerances", metavar="FILE",
+                        help="YAML/JSON behaviour tolerances per topic and field, merged into the defaults "
+                             "(implies --profile behaviour unless --profile is given)")
+    parser.add_argument("--open-loop", choices=("controller", "plant"),
+                        help="replay the recorded plant topics into a fresh controller (controller), or the "
+                             "recorded commands into fresh plant nodes (plant), and compare their outputs")
     parser.add_argument("--report", help="write the JSON report here")
     parser.add_argument("--namespace", help="finger namespace in the golden bag (default: detected)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="NODE.PARAM=VALUE",
@@ -36,14 +43,15 @@ def run(args: argparse.Namespace) -> int:
     """Run one regression and print its report; exit status 0 pass, 1 fail, 2 unusable input."""
     golden = Path(args.golden)
     try:
-        table = load_tolerances(args.tolerance_file)
+        table = load_tolerances(args.tolerances)
+        profile = args.profile or ("behaviour" if args.tolerances else "exact")
         overrides = parse_overrides(args.overrides, args.params_file)
         if args.until is not None and not args.until > 0:
             msg = f"--until {args.until} must be > 0"
             raise RegressError(msg)
-        outcome = regress_golden(golden, tolerances=table, namespace=args.namespace, overrides=overrides,
-                                 params_files=args.params_file, until=args.until, keep=args.keep,
-                                 composed=args.composed, log_dir=args.log_dir)
+        outcome = regress_golden(golden, profile=profile, mode=args.open_loop or "closed", tolerances=table,
+                                 namespace=args.namespace, overrides=overrides, params_files=args.params_file,
+                                 until=args.until, keep=args.keep, composed=args.composed, log_dir=args.log_dir)
     except (BagError, RegressError, OverrideError) as err:
         print(f"prosthesis regress: error: {err}", file=sys.stderr)
         return 2

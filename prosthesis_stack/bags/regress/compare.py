@@ -35,11 +35,21 @@ class Check:
 
 
 def field_value(msg: Any, path: str) -> Any:
-    """The value at dotted ``path`` (``wrench.force.z``) of a decoded message."""
+    """The value at dotted ``path`` (``wrench.force.z``) of a decoded message; ``position[lost_steps]`` is the
+    element of the array named so in the message's ``name`` (``position[2]``: by index)."""
+    path, bracket, element = path.partition("[")
     value = msg
     for part in path.split("."):
         value = getattr(value, part)
-    return value
+    if not bracket:
+        return value
+    key = element.rstrip("]")
+    names = [str(n) for n in getattr(msg, "name", []) or []]
+    index = names.index(key) if key in names else int(key) if key.isdigit() else None
+    if index is None or index >= len(value):
+        msg_ = f"no element {key!r} in {path} (names: {', '.join(names) or 'none'})"
+        raise ValueError(msg_)
+    return value[index]
 
 
 def _numeric(value: Any) -> np.ndarray:
@@ -93,7 +103,7 @@ def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, en
             n = _numeric(g).size if rule.kind != "exact" else 1
             check.element = _names(gmsg, n)[idx] if n > 1 else None
     if check.samples == 0:
-        check.status, check.detail = "SKIP", "no golden samples"
+        check.status, check.detail = "FAIL", "no golden samples"
     elif check.missing or check.violations:
         check.status = "FAIL"
         parts = []
@@ -126,7 +136,7 @@ def compare_sequence(check: Check, golden: TopicData, fresh: TopicData | None, e
     f = [(round(t - start_s, 9), v) for t, v in f]
     check.golden, check.fresh, check.samples = [list(x) for x in g], [list(x) for x in f], len(g)
     if not g:
-        check.status, check.detail = "SKIP", "no golden samples"
+        check.status, check.detail = "FAIL", "no golden samples"
         return
     gv, fv = [v for _, v in g], [v for _, v in f]
     if gv != fv:
@@ -163,7 +173,7 @@ def compare(golden: BagData, fresh: BagData, table: Mapping[str, Mapping[str, Ru
             checks.append(check)
             g = golden.topics.get(topic)
             if g is None:
-                check.status, check.detail = "SKIP", "topic not in the golden bag"
+                check.status, check.detail = "FAIL", "topic missing from the golden bag"
                 continue
             try:
                 if rule.kind == "sequence":
@@ -172,6 +182,6 @@ def compare(golden: BagData, fresh: BagData, table: Mapping[str, Mapping[str, Ru
                     compare_numeric(check, g, fresh.topics.get(topic), end_ns)
             except (AttributeError, TypeError, ValueError) as err:
                 check.status, check.detail = "FAIL", f"cannot compare field {name}: {err}"
-            if fresh.topics.get(topic) is None and check.status != "SKIP":
+            if fresh.topics.get(topic) is None:
                 check.status, check.detail = "FAIL", "topic missing from the fresh run"
     return checks

@@ -12,16 +12,35 @@ import yaml
 
 from prosthesis_stack.bags.regress.errors import RegressError
 
-#: topic (relative to the namespace) -> field path -> rule
+#: The ``behaviour`` profile (docs/regress.md): topic (relative to the namespace) -> field -> rule. Outcome
+#: tolerances for comparing runs across versions or machines, where the lockstep graph is deterministic but a
+#: different numpy, libm or summation order may move the last bits and, near a contact or a state change, shift an
+#: event by a step: forces within 0.5 N + 2 %, angles within 0.01 rad (finger) / 0.05 rad (rotor, 0.7 mrad at the
+#: 70:1 gear), speeds and torques within a few percent, every state, brake and enable change within 5 ms, lost steps
+#: exactly. Every field of every topic below must be present in both bags.
 DEFAULT_TOLERANCES: dict[str, dict[str, dict[str, Any]]] = {
-    "fingertip/wrench": {"wrench.force.z": {"abs": 0.5}},
-    "contact/wrench": {"wrench.force.z": {"abs": 0.5}},
-    "joint_states": {"position": {"abs": 0.01}},
-    "motor/joint_states": {"position": {"abs": 0.05}},
-    "motor/command": {"position": {"abs": 0.05}},
-    "motor/load": {"wrench.torque.z": {"abs": 0.05}},
-    "brake/state": {"wrench.torque.z": {"abs": 0.05}},
+    "fingertip/wrench": {"wrench.force.z": {"abs": 0.5, "rel": 0.02}},
+    "contact/wrench": {"wrench.force.z": {"abs": 0.5, "rel": 0.02},
+                       "wrench.force.x": {"abs": 0.5, "rel": 0.05}},  # friction on the object
+    "joint_states": {"position": {"abs": 0.01},
+                     "velocity": {"abs": 0.5, "rel": 0.05},
+                     "effort": {"abs": 0.05, "rel": 0.05}},
+    "motor/joint_states": {"position": {"abs": 0.05},
+                           "velocity": {"abs": 5.0, "rel": 0.05},
+                           "effort": {"abs": 0.02, "rel": 0.05}},
+    # phase currents within 0.1 A + 5 %, back-EMF within 0.5 V + 5 %; the terminal voltage is the chopper's
+    # switching output, so only its bound (twice the 24 V supply) is an outcome
+    "motor/phases": {"position": {"abs": 0.1, "rel": 0.05},
+                     "velocity": {"abs": 48.0},
+                     "effort": {"abs": 0.5, "rel": 0.05}},
+    "motor/driver": {"position[commanded]": {"abs": 0.05},
+                     "position[load_angle]": {"abs": 0.2},
+                     "position[lost_steps]": {"exact": True}},
+    "motor/command": {"position": {"abs": 0.05}, "velocity": {"abs": 0.5, "rel": 0.05}},
+    "motor/load": {"wrench.torque.z": {"abs": 0.01, "rel": 0.05}},
+    "brake/state": {"wrench.torque.z": {"abs": 0.05, "rel": 0.02}},
     "grasp/state": {"data": {"sequence": True, "time": 0.005}},
+    "grasp/target": {"data": {"sequence": True, "time": 0.005}},
     "brake/command": {"data": {"sequence": True, "time": 0.005}},
     "motor/enable": {"data": {"sequence": True, "time": 0.005}},
 }
