@@ -58,11 +58,13 @@ DEFAULT_OUTDIR = Path(__file__).resolve().parents[2] / "test" / "data"
 @dataclass(frozen=True)
 class GoldenCase:
     """One golden scenario: its commands, the overrides it is recorded with (the command line's ``--set`` wins)
-    and the parameter changes made during the run: ``(time [s], node, parameter, value)``."""
+    and the parameter changes made during the run: ``(time [s], node, parameter, value)``. ``in_test_data``:
+    recorded by default (the goldens of test/data); the others only when named with ``--scenario``."""
 
     scenario: Scenario
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     sets: tuple[tuple[float, str, str, Any], ...] = ()
+    in_test_data: bool = True
 
 
 #: the standard scenarios, shortened so a regress run takes seconds (same shapes as prosthesis_stack.reference)
@@ -75,7 +77,7 @@ GOLDEN_CASES: dict[str, GoldenCase] = {
     "max_grip": GoldenCase(Scenario(duration=1.4, commands=((0.05, 70.0),), name="max_grip")),
     # a creeping foam: hold, re-squeeze, release at 3.4 s
     "hold_creep": GoldenCase(Scenario(duration=3.6, commands=((0.05, 20.0), (3.4, 0.0)), name="hold_creep"),
-                             overrides={"phalanx_dynamics": {"object": "firm_foam"}}),
+                             overrides={"phalanx_dynamics": {"object": "firm_foam"}}, in_test_data=False),
 }
 GOLDEN_SCENARIOS: dict[str, Scenario] = {name: case.scenario for name, case in GOLDEN_CASES.items()}
 GOLDEN_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
@@ -282,7 +284,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("outdir", nargs="?", default=str(DEFAULT_OUTDIR),
                         help="folder for the golden bags, one bag directory per scenario (default: test/data)")
     parser.add_argument("--scenario", action="append", choices=sorted(GOLDEN_CASES),
-                        help="scenario to record (repeatable; default: all)")
+                        help="scenario to record (repeatable; default: "
+                             f"{', '.join(n for n, c in GOLDEN_CASES.items() if c.in_test_data)})")
     parser.add_argument("--replace", action="store_true", help="re-record bags that exist (swapped in when complete)")
     parser.add_argument("--decimate", type=int, default=DEFAULT_DECIMATION,
                         help=f"keep every N-th step of the decimated topics (default {DEFAULT_DECIMATION})")
@@ -301,7 +304,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     command = " ".join(["python -m prosthesis_stack.bags.golden", *(argv if argv is not None else sys.argv[1:])])
     try:
         overrides = parse_overrides(args.overrides)
-        for name in args.scenario or sorted(GOLDEN_CASES):
+        for name in args.scenario or [n for n, c in GOLDEN_CASES.items() if c.in_test_data]:
             make_golden(args.outdir, name, GOLDEN_CASES[name], decimate=args.decimate, log_dir=args.log_dir,
                         composed=not args.processes, overrides=overrides, replace_existing=args.replace,
                         command=command)

@@ -125,13 +125,13 @@ class _Collector:
     def __init__(self, start_ns: int) -> None:
         self.start_ns = start_ns
         self.diffs: dict[tuple[str, str], FieldDiff] = {}
+        self.messages: dict[str, int] = {}
 
-    def count(self, topic: str, names: Iterable[str]) -> None:
-        for name in names:
-            self.diffs.setdefault((topic, name), FieldDiff(topic, name)).compared += 1
+    def count(self, topic: str) -> None:
+        self.messages[topic] = self.messages.get(topic, 0) + 1
 
     def differ(self, topic: str, name: str, t_ns: int, golden: Any, fresh: Any) -> None:
-        d = self.diffs.setdefault((topic, name), FieldDiff(topic, name, compared=1))
+        d = self.diffs.setdefault((topic, name), FieldDiff(topic, name))
         t = (t_ns - self.start_ns) / NS_PER_S
         d.differing += 1
         if d.first_time is None or t < d.first_time:
@@ -143,6 +143,8 @@ class _Collector:
 
     def moved(self) -> list[FieldDiff]:
         out = [d for d in self.diffs.values() if d.differing]
+        for d in out:
+            d.compared = max(self.messages.get(d.topic, 0), d.differing)
         return sorted(out, key=lambda d: (d.first_time if d.first_time is not None else math.inf, d.topic, d.field))
 
 
@@ -151,10 +153,10 @@ Decode = Callable[[bytes, str], Any]
 
 def _compare_pair(c: _Collector, topic: str, msgtype: str, t_ns: int, golden: bytes, fresh: bytes,
                   decode: Decode) -> None:
-    g, f = flatten(decode(golden, msgtype)), flatten(decode(fresh, msgtype))
-    c.count(topic, g)
+    c.count(topic)
     if golden == fresh:
         return
+    g, f = flatten(decode(golden, msgtype)), flatten(decode(fresh, msgtype))
     for name in sorted(set(g) | set(f)):
         gv, fv = g.get(name, "(missing)"), f.get(name, "(missing)")
         if name not in g or name not in f or not same(gv, fv):
@@ -221,7 +223,6 @@ def _compare_topic(c: _Collector, topic: str, msgtype: str, golden: list[tuple[i
                    fresh: list[tuple[int, bytes]], by_order: bool, decode: Decode) -> None:
     if by_order:
         for (gt, gd), (ft, fd) in zip(golden, fresh, strict=False):
-            c.count(topic, [TIME_FIELD])
             if gt != ft:
                 c.differ(topic, TIME_FIELD, min(gt, ft), (gt - c.start_ns) / NS_PER_S, (ft - c.start_ns) / NS_PER_S)
             _compare_pair(c, topic, msgtype, min(gt, ft), gd, fd, decode)
