@@ -288,7 +288,6 @@ def test_open_loop_controller_reproduces_the_recorded_commands_and_catches_a_new
     compared = set(report["exact"]["compared"])
     assert {f"{NS}/motor/command", f"{NS}/brake/command", f"{NS}/grasp/state"} <= compared
     assert f"{NS}/motor/phases" not in compared, "the plant is not under test"
-    shutil.rmtree(tmp_path / "report.json", ignore_errors=True)
     rc, out, report = run_regress(capfd, tmp_path, str(HOLD), "--open-loop", "controller", "--until", "0.9",
                                   "--set", "grasp_controller.squeeze_gain=8")
     assert rc == 1, out

@@ -37,7 +37,8 @@ Tolerance file (YAML or JSON, same structure)::
     replace_defaults: false          # true: only the topics below are checked
     topics:                          # topic relative to the namespace (or absolute)
       fingertip/wrench:
-        wrench.force.z: {abs: 0.5}   # |fresh - golden| <= abs + rel * |golden|
+        wrench.force.z: {abs: 0.5, time: 0.005}  # |fresh - golden| <= abs + rel * |golden|, against the
+                                                 # nearest fresh value within +-time [s] of the stamp
       joint_states:
         position: {abs: 0.01}        # arrays: every element (reported by joint name)
         velocity: {abs: 0.5, rel: 0.05}
@@ -48,8 +49,8 @@ Tolerance file (YAML or JSON, same structure)::
       motor/load: null               # null (or {ignore: true}): do not check this topic (or field)
 
 A file's entries are merged into the defaults field by field (an entry replaces the default rule of that field).
-Keys of a rule: ``abs``, ``rel`` (>= 0), ``exact`` (true: values must be equal), ``sequence`` (true) with
-``time`` [s], ``ignore``. A topic or field of the table missing from either bag fails.
+Keys of a rule: ``abs``, ``rel`` (>= 0) and ``time`` [s] (0: the same stamp only), ``exact`` (true: values must
+be equal), ``sequence`` (true) with ``time`` [s], ``ignore``. A topic or field of the table missing from either bag fails.
 
 Report (``--report out.json``), format ``prosthesis-regress/2``::
 

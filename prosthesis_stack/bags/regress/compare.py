@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -61,6 +62,15 @@ def _names(msg: Any, n: int) -> list[str]:
     return [str(x) for x in names] if len(names) == n else [str(i) for i in range(n)]
 
 
+def _window(fresh: TopicData | None, t_ns: int, half_width_s: float) -> list[Any]:
+    """The fresh messages stamped within ``half_width_s`` of ``t_ns`` (stamps in order)."""
+    if fresh is None:
+        return []
+    w = round(half_width_s * NS_PER_S)
+    lo, hi = bisect.bisect_left(fresh.stamps, t_ns - w), bisect.bisect_right(fresh.stamps, t_ns + w)
+    return fresh.msgs[lo:hi]
+
+
 def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, end_ns: int) -> None:
     """Fill ``check`` with the sample-by-sample comparison of a numeric field, aligned by stamp."""
     rule = check.rule
@@ -87,6 +97,9 @@ def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, en
                 err, idx, allowed, gv, fv = math.inf, 0, 0.0, ga, fa
             else:
                 errs = np.abs(fa - ga)
+                if rule.time > 0.0:  # a tube: the nearest fresh value within +-time of the golden stamp
+                    near = [_numeric(field_value(m, check.field)) for m in _window(fresh, t, rule.time)]
+                    errs = np.min([np.abs(x - ga) for x in near if x.shape == ga.shape] + [errs], axis=0)
                 errs = np.where(np.isnan(errs), math.inf, errs)
                 limits = rule.abs + rule.rel * np.abs(ga)
                 idx = int(np.argmax(errs - limits))

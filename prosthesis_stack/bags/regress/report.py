@@ -116,16 +116,24 @@ def _moved_lines(outcome: Outcome) -> Iterator[str]:
     first = exact.first
     if first is not None:
         yield (f"  first divergence: {relative_name(first.topic, ns)} {first.field} at {first.time:.3f} s: "
-               f"golden {_fmt(first.golden)}, fresh {_fmt(first.fresh)}")
+               f"golden {first.golden!r}, fresh {first.fresh!r}")  # every digit: the bits differ
     if exact.moved:
         yield "  what moved (from, samples differing, largest change):"
     rows = [(relative_name(d.topic, ns), d.field, f"{d.first_time:.3f} s" if d.first_time is not None else "-",
-             f"{d.differing}/{d.compared}",
-             f"|d| {_fmt(d.max_abs)}{_percent(d.max_rel)} at {d.max_at:.3f} s (golden {_fmt(d.max_golden)}, "
-             f"fresh {_fmt(d.max_fresh)})" if d.max_at is not None else "") for d in exact.moved[:MOVED_LINES]]
+             f"{d.differing}/{d.compared}", _largest(d)) for d in exact.moved[:MOVED_LINES]]
     yield from _table(rows, indent="    ")
     if len(exact.moved) > MOVED_LINES:
         yield f"    ... and {len(exact.moved) - MOVED_LINES} more (--report FILE lists every one)"
+
+
+def _largest(d: FieldDiff) -> str:
+    """The largest change of a field: by how much, when, the two values (a non-number: the first values)."""
+    if d.max_at is None:
+        return ""
+    if not math.isfinite(d.max_abs):
+        return f"golden {_fmt(d.first_golden)}, fresh {_fmt(d.first_fresh)}"
+    return (f"|d| {_fmt(d.max_abs)}{_percent(d.max_rel)} at {d.max_at:.3f} s (golden {_fmt(d.max_golden)}, "
+            f"fresh {_fmt(d.max_fresh)})")
 
 
 def _table(rows: Sequence[tuple[str, ...]], indent: str = "  ") -> Iterator[str]:

@@ -12,33 +12,42 @@ import yaml
 
 from prosthesis_stack.bags.regress.errors import RegressError
 
+TUBE = 0.005  # [s] the time window of the behaviour tolerances
+
+
+def tube(abs_: float, rel: float = 0.0) -> dict[str, Any]:
+    """A numeric rule of the behaviour profile: ``|fresh - golden| <= abs + rel |golden|`` within :data:`TUBE`."""
+    return {"abs": abs_, "rel": rel, "time": TUBE} if rel else {"abs": abs_, "time": TUBE}
+
+
 #: The ``behaviour`` profile (docs/regress.md): topic (relative to the namespace) -> field -> rule. Outcome
 #: tolerances for comparing runs across versions or machines, where the lockstep graph is deterministic but a
 #: different numpy, libm or summation order may move the last bits and, near a contact or a state change, shift an
 #: event by a step: forces within 0.5 N + 2 %, angles within 0.01 rad (finger) / 0.05 rad (rotor, 0.7 mrad at the
-#: 70:1 gear), speeds and torques within a few percent, every state, brake and enable change within 5 ms, lost steps
-#: exactly. Every field of every topic below must be present in both bags.
+#: 70:1 gear), speeds and torques within a few percent, lost steps exactly; each value against the nearest fresh
+#: value within 5 ms of its stamp (a tube: an event a few steps early or late does not fail a fast edge), every
+#: state, brake and enable change within 5 ms. Every field of every topic below must be present in both bags.
 DEFAULT_TOLERANCES: dict[str, dict[str, dict[str, Any]]] = {
-    "fingertip/wrench": {"wrench.force.z": {"abs": 0.5, "rel": 0.02}},
-    "contact/wrench": {"wrench.force.z": {"abs": 0.5, "rel": 0.02},
-                       "wrench.force.x": {"abs": 0.5, "rel": 0.05}},  # friction on the object
-    "joint_states": {"position": {"abs": 0.01},
-                     "velocity": {"abs": 0.5, "rel": 0.05},
-                     "effort": {"abs": 0.05, "rel": 0.05}},
-    "motor/joint_states": {"position": {"abs": 0.05},
-                           "velocity": {"abs": 5.0, "rel": 0.05},
-                           "effort": {"abs": 0.02, "rel": 0.05}},
+    "fingertip/wrench": {"wrench.force.z": tube(0.5, 0.02)},
+    "contact/wrench": {"wrench.force.z": tube(0.5, 0.02),
+                       "wrench.force.x": tube(0.5, 0.05)},  # friction on the object
+    "joint_states": {"position": tube(0.01),
+                     "velocity": tube(0.5, 0.05),
+                     "effort": tube(0.05, 0.05)},
+    "motor/joint_states": {"position": tube(0.05),
+                           "velocity": tube(5.0, 0.05),
+                           "effort": tube(0.02, 0.05)},
     # phase currents within 0.1 A + 5 %, back-EMF within 0.5 V + 5 %; the terminal voltage is the chopper's
     # switching output, so only its bound (twice the 24 V supply) is an outcome
-    "motor/phases": {"position": {"abs": 0.1, "rel": 0.05},
-                     "velocity": {"abs": 48.0},
-                     "effort": {"abs": 0.5, "rel": 0.05}},
-    "motor/driver": {"position[commanded]": {"abs": 0.05},
-                     "position[load_angle]": {"abs": 0.2},
+    "motor/phases": {"position": tube(0.1, 0.05),
+                     "velocity": tube(48.0),
+                     "effort": tube(0.5, 0.05)},
+    "motor/driver": {"position[commanded]": tube(0.05),
+                     "position[load_angle]": tube(0.2),
                      "position[lost_steps]": {"exact": True}},
-    "motor/command": {"position": {"abs": 0.05}, "velocity": {"abs": 0.5, "rel": 0.05}},
-    "motor/load": {"wrench.torque.z": {"abs": 0.01, "rel": 0.05}},
-    "brake/state": {"wrench.torque.z": {"abs": 0.05, "rel": 0.02}},
+    "motor/command": {"position": tube(0.05), "velocity": tube(0.5, 0.05)},
+    "motor/load": {"wrench.torque.z": tube(0.01, 0.05)},
+    "brake/state": {"wrench.torque.z": tube(0.05, 0.02)},
     "grasp/state": {"data": {"sequence": True, "time": 0.005}},
     "grasp/target": {"data": {"sequence": True, "time": 0.005}},
     "brake/command": {"data": {"sequence": True, "time": 0.005}},
@@ -52,7 +61,7 @@ RULE_KEYS = {"abs", "rel", "exact", "sequence", "time", "ignore"}
 class Rule:
     """How one field is compared."""
 
-    kind: str  # "abs" (abs + rel * |golden|), "exact", "sequence"
+    kind: str  # "abs" (abs + rel * |golden|, against the nearest fresh value within +-time), "exact", "sequence"
     abs: float = 0.0
     rel: float = 0.0
     time: float = 0.0
@@ -63,7 +72,8 @@ class Rule:
             return f"sequence, changes within {self.time * 1e3:g} ms"
         if self.kind == "exact":
             return "exact"
-        return f"abs {self.abs:g}" + (f" + rel {self.rel:g}" if self.rel else "")
+        window = f" within {self.time * 1e3:g} ms" if self.time else ""
+        return f"abs {self.abs:g}" + (f" + rel {self.rel:g}" if self.rel else "") + window
 
     def tolerance(self) -> float:
         """The rule's headline number: the time window of a sequence rule, else ``abs``."""
@@ -91,7 +101,7 @@ def make_rule(where: str, spec: Mapping[str, Any]) -> Rule:
     if "abs" not in spec and "rel" not in spec:
         msg = f"{where}: give abs and/or rel, exact: true or sequence: true"
         raise RegressError(msg)
-    return Rule("abs", abs=number("abs"), rel=number("rel"))
+    return Rule("abs", abs=number("abs"), rel=number("rel"), time=number("time"))
 
 
 def load_tolerances(path: Path | str | None = None) -> dict[str, dict[str, Rule]]:
