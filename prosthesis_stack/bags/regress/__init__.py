@@ -50,7 +50,8 @@ Tolerance file (YAML or JSON, same structure)::
 
 A file's entries are merged into the defaults field by field (an entry replaces the default rule of that field).
 Keys of a rule: ``abs``, ``rel`` (>= 0) and ``time`` [s] (0: the same stamp only), ``exact`` (true: values must
-be equal), ``sequence`` (true) with ``time`` [s], ``ignore``. A topic or field of the table missing from either bag fails.
+be equal), ``sequence`` (true) with ``time`` [s], ``ignore``. A topic or field of the table missing from either
+bag fails.
 
 Report (``--report out.json``), format ``prosthesis-regress/2``::
 
