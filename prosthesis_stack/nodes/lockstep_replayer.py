@@ -22,7 +22,6 @@ What it replays (:class:`ReplayPlan`, built from a bag by :mod:`prosthesis_stack
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -231,8 +230,3 @@ def restamp(data: bytes, t_ns: int) -> bytes:
     """CDR bytes of a stamped message (header.stamp first, after the 4-byte encapsulation) stamped ``t_ns``."""
     fmt = "<iI" if data[1] & 1 else ">iI"
     return data[:4] + struct.pack(fmt, t_ns // 1_000_000_000, t_ns % 1_000_000_000) + data[12:]
-
-
-def stamped_series(topic: str, msgtype: str, messages: Sequence[tuple[int, bytes]]) -> StampedSeries:
-    """A :class:`StampedSeries` in stamp order (a convenience for plans)."""
-    return StampedSeries(topic, msgtype, tuple(sorted(messages, key=lambda m: m[0])))

@@ -24,7 +24,7 @@ from prosthesis_stack.bags.regress.plan import (
 )
 from prosthesis_stack.bags.regress.scenario import extract_scenario, recorded_overrides
 from prosthesis_stack.bags.regress.tolerances import Rule, load_tolerances
-from prosthesis_stack.bags.topics import relative_name, resolve_name
+from prosthesis_stack.bags.topics import resolve_name
 from prosthesis_stack.bags.writer import jazzy_typestore
 from prosthesis_stack.graph import GraphSpec
 from prosthesis_stack.nodes.lockstep_replayer import SetResult
@@ -135,8 +135,3 @@ def golden_topics(path: Path | str) -> list[str]:
     """The topics a bag holds."""
     with BagReader(path) as reader:
         return list(reader.topics)
-
-
-def relative(topic: str, namespace: str) -> str:
-    """A topic as the report prints it (relative to the finger namespace)."""
-    return relative_name(topic, namespace)
