@@ -298,6 +298,7 @@ def test_corrupt_or_missing_bag_gives_one_line_and_exit_code_2(
     assert len(err.splitlines()) == 1 and "error" in err and "Traceback" not in err, err
 
 
+@pytest.mark.graph
 def test_truncated_bag_through_the_real_entry_point_has_no_traceback(truncated_bag: Path, ros_domain: int) -> None:
     env = dict(os.environ)  # loopback, and the test's own domain (conftest.py)
     proc = subprocess.run(
