@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -35,11 +36,21 @@ class Check:
 
 
 def field_value(msg: Any, path: str) -> Any:
-    """The value at dotted ``path`` (``wrench.force.z``) of a decoded message."""
+    """The value at dotted ``path`` (``wrench.force.z``) of a decoded message; ``position[lost_steps]`` is the
+    element of the array named so in the message's ``name`` (``position[2]``: by index)."""
+    path, bracket, element = path.partition("[")
     value = msg
     for part in path.split("."):
         value = getattr(value, part)
-    return value
+    if not bracket:
+        return value
+    key = element.rstrip("]")
+    names = [str(n) for n in getattr(msg, "name", []) or []]
+    index = names.index(key) if key in names else int(key) if key.isdigit() else None
+    if index is None or index >= len(value):
+        msg_ = f"no element {key!r} in {path} (names: {', '.join(names) or 'none'})"
+        raise ValueError(msg_)
+    return value[index]
 
 
 def _numeric(value: Any) -> np.ndarray:
@@ -49,6 +60,15 @@ def _numeric(value: Any) -> np.ndarray:
 def _names(msg: Any, n: int) -> list[str]:
     names = list(getattr(msg, "name", []) or [])
     return [str(x) for x in names] if len(names) == n else [str(i) for i in range(n)]
+
+
+def _window(fresh: TopicData | None, t_ns: int, half_width_s: float) -> list[Any]:
+    """The fresh messages stamped within ``half_width_s`` of ``t_ns`` (stamps in order)."""
+    if fresh is None:
+        return []
+    w = round(half_width_s * NS_PER_S)
+    lo, hi = bisect.bisect_left(fresh.stamps, t_ns - w), bisect.bisect_right(fresh.stamps, t_ns + w)
+    return fresh.msgs[lo:hi]
 
 
 def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, end_ns: int) -> None:
@@ -77,6 +97,9 @@ def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, en
                 err, idx, allowed, gv, fv = math.inf, 0, 0.0, ga, fa
             else:
                 errs = np.abs(fa - ga)
+                if rule.time > 0.0:  # a tube: the nearest fresh value within +-time of the golden stamp
+                    near = [_numeric(field_value(m, check.field)) for m in _window(fresh, t, rule.time)]
+                    errs = np.min([np.abs(x - ga) for x in near if x.shape == ga.shape] + [errs], axis=0)
                 errs = np.where(np.isnan(errs), math.inf, errs)
                 limits = rule.abs + rule.rel * np.abs(ga)
                 idx = int(np.argmax(errs - limits))
@@ -93,7 +116,7 @@ def compare_numeric(check: Check, golden: TopicData, fresh: TopicData | None, en
             n = _numeric(g).size if rule.kind != "exact" else 1
             check.element = _names(gmsg, n)[idx] if n > 1 else None
     if check.samples == 0:
-        check.status, check.detail = "SKIP", "no golden samples"
+        check.status, check.detail = "FAIL", "no golden samples"
     elif check.missing or check.violations:
         check.status = "FAIL"
         parts = []
@@ -126,7 +149,7 @@ def compare_sequence(check: Check, golden: TopicData, fresh: TopicData | None, e
     f = [(round(t - start_s, 9), v) for t, v in f]
     check.golden, check.fresh, check.samples = [list(x) for x in g], [list(x) for x in f], len(g)
     if not g:
-        check.status, check.detail = "SKIP", "no golden samples"
+        check.status, check.detail = "FAIL", "no golden samples"
         return
     gv, fv = [v for _, v in g], [v for _, v in f]
     if gv != fv:
@@ -163,7 +186,7 @@ def compare(golden: BagData, fresh: BagData, table: Mapping[str, Mapping[str, Ru
             checks.append(check)
             g = golden.topics.get(topic)
             if g is None:
-                check.status, check.detail = "SKIP", "topic not in the golden bag"
+                check.status, check.detail = "FAIL", "topic missing from the golden bag"
                 continue
             try:
                 if rule.kind == "sequence":
@@ -172,6 +195,6 @@ def compare(golden: BagData, fresh: BagData, table: Mapping[str, Mapping[str, Ru
                     compare_numeric(check, g, fresh.topics.get(topic), end_ns)
             except (AttributeError, TypeError, ValueError) as err:
                 check.status, check.detail = "FAIL", f"cannot compare field {name}: {err}"
-            if fresh.topics.get(topic) is None and check.status != "SKIP":
+            if fresh.topics.get(topic) is None:
                 check.status, check.detail = "FAIL", "topic missing from the fresh run"
     return checks
