@@ -5,12 +5,12 @@ rosbag2_bagfile_information:
     prosthesis_stack.golden.command: python -m prosthesis_stack.bags.golden 
       --replace
     prosthesis_stack.golden.commit: 
-      c673bb9b5bdcf3eb22353a1d1833328917cf05f8-dirty
+      618e55370bfe0a7bbc218f87a630e3da1b56d876-dirty
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
     prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.parameters: '{"/bag_recorder": {"input_timeout": 60.0,
-      "lockstep": true, "namespaces": ["/finger"], "output": "/work/wt/regress/test/data/.max_grip_5gm_b4p9/raw",
+      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.max_grip_ysfwt6gv/raw",
       "step_topics": ["motor/joint_states", "motor/phases", "motor/driver", "brake/state",
       "joint_states", "motor/load", "contact/wrench", "fingertip/wrench", "motor/command",
       "motor/enable", "brake/command", "grasp/state", "grasp/target"], "storage":
@@ -21,24 +21,24 @@ rosbag2_bagfile_information:
       "/finger/motor/driver", "/finger/grasp/target"], "use_sim_time": true}, "/finger/brake":
       {"command_timeout": 0.1, "engage_time": 0.02, "friction_coefficient": 0.3, "friction_faces":
       1, "gear_backdrive_efficiency": 0.702, "gear_efficiency": 0.729, "gear_ratio":
-      70.0, "input_timeout": 60.0, "magnet_force_ratio": 2.0, "mode": "lockstep",
+      80.0, "input_timeout": 60.0, "magnet_force_ratio": 2.0, "mode": "lockstep",
       "paper_pressure_friction": 300000.0, "pulley_radius": 0.006, "r_int": 0.005,
       "r_out": 0.02, "range_max": 150.0, "release_time": 0.04, "spring_gap": 0.00375,
       "spring_stiffness": 150000.0, "torque_model": "ring", "use_sim_time": true,
       "viscous_friction_coefficient": 0.05}, "/finger/force_sensor": {"bias": 0.0,
       "gear_backdrive_efficiency": 0.702, "gear_efficiency": 0.729, "gear_ratio":
-      70.0, "input_timeout": 60.0, "mode": "lockstep", "noise_std": 0.05, "pulley_radius":
+      80.0, "input_timeout": 60.0, "mode": "lockstep", "noise_std": 0.05, "pulley_radius":
       0.006, "range_max": 150.0, "range_min": 1.0, "rate": 500.0, "resolution": 0.01,
       "seed": 0, "time_constant": 0.002, "use_sim_time": true}, "/finger/grasp_controller":
       {"brake_engage_timeout": 0.2, "brake_engage_wait": 0.03, "brake_engaged_fraction":
       0.7, "brake_nominal_torque": 2.0, "brake_release_lead": 0.02, "brake_release_timeout":
-      0.15, "brake_released_fraction": 0.02, "close_speed": 40.0, "contact_confirm_samples":
+      0.15, "brake_released_fraction": 0.02, "close_speed": 70.0, "contact_confirm_samples":
       2, "contact_threshold": 1.2, "force_tolerance": 0.4, "free_travel": 0.0, "gear_backdrive_efficiency":
-      0.702, "gear_efficiency": 0.729, "gear_ratio": 70.0, "hold_band": 0.05, "hold_band_time":
-      0.05, "input_timeout": 60.0, "lost_steps_limit": 0, "max_command_lead": 0.5,
-      "max_grip_force": 70.0, "max_motor_angle": 56.0, "mode": "lockstep", "open_angle":
+      0.702, "gear_efficiency": 0.729, "gear_ratio": 80.0, "hold_band": 0.05, "hold_band_time":
+      0.05, "input_timeout": 60.0, "lost_steps_limit": 0, "max_command_lead": 1.1,
+      "max_grip_force": 70.0, "max_motor_angle": 64.0, "mode": "lockstep", "open_angle":
       0.0, "overforce_timeout": 0.2, "position_tolerance": 0.02, "pulley_radius":
-      0.006, "range_max": 150.0, "release_speed": 50.0, "sensor_lag": 0.0035, "sensor_timeout":
+      0.006, "range_max": 150.0, "release_speed": 70.0, "sensor_lag": 0.0035, "sensor_timeout":
       0.05, "settle_time": 0.05, "slip_drop_fraction": 0.15, "slip_margin": 0.2, "slip_min_drop":
       0.25, "squeeze_gain": 30.0, "squeeze_speed_max": 30.0, "stall_min_progress":
       0.05, "stall_window": 0.1, "stiffness_force_margin": 0.25, "stiffness_min":
@@ -47,7 +47,7 @@ rosbag2_bagfile_information:
       0.01, "four_bar_anchor_angle": [2.4609142453120048, 2.4609142453120048], "four_bar_anchor_radius":
       [0.0064, 0.004], "four_bar_lever_angle": [-2.8623399732707004, -2.8623399732707004],
       "four_bar_lever_radius": [0.006, 0.0053], "friction_velocity": 0.05, "gear_backdrive_efficiency":
-      0.702, "gear_efficiency": 0.729, "gear_ratio": 70.0, "gravity": [0.0, 0.0, 0.0],
+      0.702, "gear_efficiency": 0.729, "gear_ratio": 80.0, "gravity": [0.0, 0.0, 0.0],
       "initial_angles": [0.3490658503988659, 0.3490658503988659, 0.3490658503988659],
       "input_timeout": 60.0, "joint_damping": [0.0002, 0.0001, 0.0001], "joint_friction":
       [0.002, 0.001, 0.001], "joint_lower": [0.0, 0.0, 0.0], "joint_names": ["mcp",
@@ -60,11 +60,11 @@ rosbag2_bagfile_information:
       {"back_emf_compensation": 0.0, "chopper": "averaged", "coulomb_friction": 0.002,
       "current_limit": 1.7, "current_loop_time_constant": 0.0001, "detent_torque":
       0.022, "gear_backdrive_efficiency": 0.702, "gear_efficiency": 0.729, "gear_ratio":
-      70.0, "input_timeout": 60.0, "load_inertia": 0.0, "max_acceleration": 3000.0,
-      "max_speed": 60.0, "microsteps": 16, "mode": "lockstep", "mutual_inductance":
+      80.0, "input_timeout": 60.0, "load_inertia": 0.0, "max_acceleration": 3000.0,
+      "max_speed": 80.0, "microsteps": 16, "mode": "lockstep", "mutual_inductance":
       0.0, "phase_inductance": 0.0028, "phase_resistance": 1.5, "pulley_radius": 0.006,
       "pwm_frequency": 20000.0, "range_max": 150.0, "rotor_inertia": 5.4e-06, "rotor_teeth":
-      50, "solver": "direct", "substep": 7e-05, "supply_voltage": 24.0, "torque_constant":
+      50, "solver": "direct", "substep": 7e-05, "supply_voltage": 12.0, "torque_constant":
       0.166, "use_sim_time": true, "viscous_friction": 0.001, "wait_for_command":
       true}, "/sim_clock": {"end_time": 1.402, "participant_timeout": 60.0, "participants":
       ["/finger/stepper_driver", "/finger/brake", "/finger/phalanx_dynamics", "/finger/force_sensor",
@@ -84,11 +84,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 1400000000
-    message_count: 8555
+    message_count: 8558
     path: max_grip.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 8555
+  message_count: 8558
   relative_file_paths:
   - max_grip.mcap
   ros_distro: rosbags
@@ -119,7 +119,7 @@ rosbag2_bagfile_information:
       type: rosgraph_msgs/msg/Clock
       type_description_hash: 
         RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-  - message_count: 2
+  - message_count: 3
     topic_metadata:
       name: /finger/brake/command
       offered_qos_profiles:
@@ -234,7 +234,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64
       type_description_hash: 
         RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-  - message_count: 3
+  - message_count: 4
     topic_metadata:
       name: /finger/grasp/state
       offered_qos_profiles:
@@ -349,7 +349,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 1
+  - message_count: 2
     topic_metadata:
       name: /finger/motor/enable
       offered_qos_profiles:
