@@ -60,6 +60,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from prosthesis_base.config import config_dir, node_params, read_params_file
 from prosthesis_base.errors import ConfigError
 from prosthesis_base.params import from_mapping, param, positive, require, validate
@@ -367,6 +370,185 @@ def pullout_current(motor: StepperParams, driver: DriverParams, omega: float) ->
     standstill ``min(I, V/R)``). Not negative: 0 where the back-EMF leaves the loop no torque at all."""
     loop = _Loop(motor, driver, omega)
     return max(0.0, loop.settle(loop.pullout_angle()).imag)
+
+
+# ------------------------------------------------------- the same current loop on arrays (design sweeps)
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+def clamp_gain_array(amplitude: FloatArray, limit: FloatArray) -> FloatArray:
+    """:func:`clamp_gain` element by element."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _clamp_gains(amplitude, limit)
+
+
+def _clamp_gains(amplitude: FloatArray, limit: FloatArray) -> FloatArray:
+    r = np.minimum(limit / amplitude, 1.0)
+    out: FloatArray = np.where(amplitude <= limit, 1.0, (2.0 / math.pi) * (np.arcsin(r) + r * np.sqrt(1.0 - r * r)))
+    return out
+
+
+@dataclass(frozen=True)
+class _LoopArrays:
+    """:class:`_Loop` for many operating points at once (flat arrays): the same equations
+    (:func:`regulated_current`) and the same root-finding steps, so the results equal the scalar functions' to
+    rounding. Early exits become masks: a point whose regula falsi has converged is frozen (``np.where``) while
+    the others go on, and the loop ends once every point is frozen, which gives what running the full iteration
+    count would."""
+
+    r: float
+    l_tau: float
+    gain_r: float
+    reactance: npt.NDArray[np.complex128]  #: j Nr |omega| L [ohm]
+    emf: npt.NDArray[np.complex128]  #: back-EMF phasor j Km |omega| [V]
+    c_emf: npt.NDArray[np.complex128]  #: its fed-forward part c E [V]
+    current: FloatArray  #: current_limit [A]
+    supply: FloatArray  #: supply_voltage [V]
+    dc: BoolArray  #: omega == 0
+
+    @classmethod
+    def of(cls, motor: StepperParams, driver: DriverParams, omega: Any, current: Any, supply: Any) -> _LoopArrays:
+        tau = driver.current_loop_time_constant
+        w, current, supply = (np.ravel(x).astype(float) for x in np.broadcast_arrays(omega, current, supply))
+        speed = np.abs(w)
+        r, l_tau = motor.phase_resistance, motor.phase_inductance / tau
+        emf = 1j * (motor.torque_constant * speed)
+        return cls(r, l_tau, r + l_tau, 1j * (motor.rotor_teeth * speed * motor.phase_inductance), emf,
+                   driver.back_emf_compensation * emf, current, supply, w == 0.0)
+
+    def take(self, index: npt.NDArray[np.intp]) -> _LoopArrays:
+        return _LoopArrays(self.r, self.l_tau, self.gain_r, self.reactance[index], self.emf[index],
+                           self.c_emf[index], self.current[index], self.supply[index], self.dc[index])
+
+    def drive(self, load_angle: FloatArray) -> npt.NDArray[np.complex128]:
+        """The regulator's voltage before the loop's feedback, ``(R + L/tau) i_ref + c E`` [V]."""
+        out: npt.NDArray[np.complex128] = self.gain_r * self.current * np.exp(-1j * load_angle) + self.c_emf
+        return out
+
+    def current_at(self, drive: npt.NDArray[np.complex128], gain: FloatArray | float) -> npt.NDArray[np.complex128]:
+        """``i = (k (R + L/tau) i_ref + (k c - 1) E) / (R + k L/tau + j Nr omega L)`` with the clamp's gain ``k``."""
+        out: npt.NDArray[np.complex128] = (gain * drive - self.emf) / (self.r + gain * self.l_tau + self.reactance)
+        return out
+
+    def settle(self, load_angle: FloatArray) -> FloatArray:
+        """``Im`` of :meth:`_Loop.settle`: the torque-axis current with the clamp's gain consistent with the
+        regulator voltage."""
+        return self.settle_phasor(load_angle).imag
+
+    def settle_phasor(self, load_angle: FloatArray) -> npt.NDArray[np.complex128]:
+        """:meth:`_Loop.settle`."""
+        drive = self.drive(load_angle)
+        i = self.current_at(drive, 1.0)
+        v = np.abs(drive - self.l_tau * i)
+        over = v > self.supply
+        direct = np.flatnonzero(over & self.dc)  # direct currents, v = R i: the clamp scales them
+        i[direct] *= self.supply[direct] / v[direct]
+        clipped = np.flatnonzero(over & ~self.dc)
+        if clipped.size:
+            sub, sub_drive = self.take(clipped), drive[clipped]
+            i[clipped] = sub.current_at(sub_drive, sub.gain(sub_drive))
+        return i
+
+    def gain(self, drive: npt.NDArray[np.complex128]) -> FloatArray:
+        """The clamp's gain consistent with the regulator voltage (:meth:`_Loop.settle`'s Illinois regula falsi)."""
+
+        def excess(gain: FloatArray | float) -> FloatArray:
+            return _clamp_gains(np.abs(drive - self.l_tau * self.current_at(drive, gain)), self.supply) - gain
+
+        shape = drive.shape
+        lo, hi, f_lo, f_hi = np.zeros(shape), np.ones(shape), excess(0.0), excess(1.0)
+        mid, last_up, last_down = np.ones(shape), np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
+        active = np.ones(shape, dtype=bool)
+        for _ in range(_GAIN_ITERATIONS):
+            mid = np.where(active, (lo * f_hi - hi * f_lo) / (f_hi - f_lo), mid)
+            f_mid = excess(mid)
+            active &= (f_mid != 0.0) & (hi - lo >= _GAIN_TOLERANCE)
+            if not active.any():
+                break
+            up = active & (f_mid > 0.0)
+            down = active & ~up
+            lo, hi = np.where(up, mid, lo), np.where(down, mid, hi)
+            f_hi = np.where(down, f_mid, np.where(up & last_up, 0.5 * f_hi, f_hi))
+            f_lo = np.where(up, f_mid, np.where(down & last_down, 0.5 * f_lo, f_lo))
+            last_up, last_down = up, down  # a frozen point stays frozen
+        return mid
+
+    def pullout_angle(self) -> FloatArray:
+        """:meth:`_Loop.pullout_angle`: the unclamped angle, or the golden-section search where it saturates."""
+        angle: FloatArray = -0.5 * math.pi - np.arctan2(self.reactance.imag, self.gain_r)
+        drive = self.drive(angle)
+        clamped = np.flatnonzero(np.abs(drive - self.l_tau * self.current_at(drive, 1.0)) > self.supply)
+        if clamped.size:
+            angle[clamped] = self.take(clamped).golden_section()
+        return angle
+
+    def golden_section(self) -> FloatArray:
+        shape = self.supply.shape
+        lo, hi = np.full(shape, -math.pi), np.zeros(shape)
+        a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+        fa, fb = self.settle(a), self.settle(b)
+        for _ in range(_ANGLE_ITERATIONS):
+            left = fa > fb
+            hi, lo = np.where(left, b, hi), np.where(left, lo, a)
+            probe = np.where(left, hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo))
+            f_probe = self.settle(probe)
+            a, b = np.where(left, probe, b), np.where(left, a, probe)
+            fa, fb = np.where(left, f_probe, fb), np.where(left, fa, f_probe)
+        out: FloatArray = 0.5 * (lo + hi)
+        return out
+
+
+def _loop_arrays(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any,
+                 supply_voltage: Any) -> tuple[_LoopArrays, tuple[int, ...]]:
+    """The flattened loop of the broadcast inputs (None: the driver's value) and their broadcast shape."""
+    current = driver.current_limit if current_limit is None else current_limit
+    supply = driver.supply_voltage if supply_voltage is None else supply_voltage
+    shape = np.broadcast_shapes(np.shape(omega), np.shape(current), np.shape(supply))
+    return _LoopArrays.of(motor, driver, omega, current, supply), shape
+
+
+def pullout_current_array(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any = None,
+                          supply_voltage: Any = None) -> FloatArray:
+    """:func:`pullout_current` on broadcast arrays of rotor speed, current limit and supply voltage (None: the
+    driver's): ``Im(i)`` of :func:`regulated_current` at :func:`pullout_load_angle`, not negative. The same
+    equations and iterations (:class:`_LoopArrays`), equal to the scalar function to rounding
+    (``test/test_pullout.py``)."""
+    loop, shape = _loop_arrays(motor, driver, omega, current_limit, supply_voltage)
+    with np.errstate(divide="ignore", invalid="ignore"):  # frozen points of the regula falsi
+        out: FloatArray = np.maximum(0.0, loop.settle(loop.pullout_angle())).reshape(shape)
+    return out
+
+
+def operating_current_array(motor: StepperParams, driver: DriverParams, omega: Any, torque: Any,
+                            current_limit: Any = None, supply_voltage: Any = None) -> npt.NDArray[np.complex128]:
+    """:func:`operating_current` on broadcast arrays (speed, torque, current limit, supply voltage; None: the
+    driver's): the loop's phasor on the stable branch where ``Km Im(i)`` is ``torque`` (bisection between the
+    pull-out angle and half a turn after it), the pull-out phasor beyond the pull-out torque. Equal to the scalar
+    function to rounding (``test/test_pullout.py``)."""
+    loop, shape = _loop_arrays(motor, driver, np.broadcast_to(omega, np.broadcast_shapes(np.shape(omega),
+                                                                                         np.shape(torque))),
+                               current_limit, supply_voltage)
+    wanted = np.ravel(np.broadcast_to(np.asarray(torque, dtype=float), shape)) / motor.torque_constant
+    with np.errstate(divide="ignore", invalid="ignore"):  # frozen points of the regula falsi
+        return _operating_phasor(loop, wanted).reshape(shape)
+
+
+def _operating_phasor(loop: _LoopArrays, wanted: FloatArray) -> npt.NDArray[np.complex128]:
+    """:func:`operating_current_array` on the flat loop, ``wanted`` the torque-axis current [A]."""
+    lo = loop.pullout_angle()
+    i = loop.settle_phasor(lo)
+    search = np.flatnonzero(~(i.imag <= wanted))
+    if search.size:
+        sub, goal = loop.take(search), wanted[search]
+        low = lo[search]
+        high = low + math.pi
+        for _ in range(_OPERATING_ITERATIONS):
+            mid = 0.5 * (low + high)
+            above = sub.settle(mid) > goal
+            low, high = np.where(above, mid, low), np.where(above, high, mid)
+        i[search] = sub.settle_phasor(0.5 * (low + high))
+    return i
 
 
 def shaft_torque(km: float, td: float, i_a: float, i_b: float, s: float, c: float, load: float) -> float:
@@ -1196,12 +1378,15 @@ __all__: list[str] = [
     "StepperDrive",
     "StepperParams",
     "clamp_gain",
+    "clamp_gain_array",
     "compare_solvers",
     "config_dir",
     "electromagnetic_torque",
     "jacobian",
     "operating_current",
+    "operating_current_array",
     "pullout_current",
+    "pullout_current_array",
     "pullout_load_angle",
     "reference_trajectory",
     "regulated_current",

@@ -76,7 +76,14 @@ from prosthesis_sim.design.holding import G_ACC, contact_pose
 from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.kinematics import FingerKinematics
-from prosthesis_sim.models.stepper import StepperParams, holding_torque, operating_current, pullout_current
+from prosthesis_sim.models.stepper import (
+    StepperParams,
+    holding_torque,
+    operating_current,
+    operating_current_array,
+    pullout_current,
+    pullout_current_array,
+)
 from prosthesis_stack.reference import Scenario
 from prosthesis_stack.system import SystemConfig
 
@@ -247,6 +254,14 @@ def closing_amplitude(motor: StepperParams, driver: DriverParams, omega: float) 
     return abs(operating_current(motor, driver, omega, friction_torque(motor, driver, omega)))
 
 
+def closing_amplitude_array(motor: StepperParams, driver: DriverParams, omega: FloatArray, friction: FloatArray,
+                            current_limit: FloatArray, supply_voltage: FloatArray) -> FloatArray:
+    """:func:`closing_amplitude` on arrays (:func:`operating_current_array`), given the motor's friction torque
+    ``friction`` at each speed."""
+    out: FloatArray = np.abs(operating_current_array(motor, driver, omega, friction, current_limit, supply_voltage))
+    return out
+
+
 def _safe_torque(cfg: SystemConfig, per_amp_safe: float, current: Any, friction: Any) -> Any:
     """Shaft torque left at the safe load angle with phase current ``current`` and motor friction ``friction``."""
     return per_amp_safe * current - friction - cfg.motor.detent_torque
@@ -365,14 +380,20 @@ def _grasp_terms(kin: FingerKinematics, cfg: SystemConfig, s: GraspSetup) -> tup
 
 def _tabulate(fn: Callable[..., float], *columns: FloatArray) -> FloatArray:
     """``fn`` of each row of ``columns``, evaluated once per distinct row."""
+    first, inverse = _distinct_rows(*columns)
+    table = np.array([fn(*(float(c[i]) for c in columns)) for i in first], dtype=float)
+    out: FloatArray = table[inverse]
+    return out
+
+
+def _distinct_rows(*columns: FloatArray) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+    """The index of each distinct row of ``columns`` (its first occurrence) and each row's distinct row."""
     key = np.zeros(columns[0].shape, dtype=np.int64)
     for col in columns:  # one integer code per distinct row (1-D uniques are much faster than rows')
         values, codes = np.unique(col, return_inverse=True)
         key = key * values.size + codes.ravel()
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    table = np.array([fn(*(float(c[i]) for c in columns)) for i in first], dtype=float)
-    out: FloatArray = table[inverse.ravel()]
-    return out
+    return first, inverse.ravel()
 
 
 def sweep_vectorized(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, *, setup: GraspSetup | None = None,
@@ -383,6 +404,28 @@ def sweep_vectorized(gears: Any, pulleys: Any, cfg: SystemConfig | None = None, 
     return evaluate(Designs.of(cfg, gear_ratio=gears, pulley_radius=pulleys, **design), cfg, setup)
 
 
+def _current_terms(d: Designs, cfg: SystemConfig) -> tuple[tuple[FloatArray, ...], tuple[FloatArray, FloatArray],
+                                                            tuple[FloatArray, ...], tuple[FloatArray, float]]:
+    """The current loop's figures of each design: the torque-axis current at pull-out at BRAKING_FRACTIONS of the
+    closing speed, the phase current amplitude at the closing speed and at rest (:func:`closing_amplitude`), the
+    motor friction at those speeds, and pull-out current and friction at ``squeeze_speed_max``. Each array model
+    function runs once, on every distinct (current limit, supply voltage, closing speed) at every speed."""
+    m, drv = cfg.motor, cfg.driver
+    first, inverse = _distinct_rows(d.current_limit, d.supply_voltage, d.close_speed)
+    limit, supply, close = d.current_limit[first], d.supply_voltage[first], d.close_speed[first]
+    speeds = [frac * close for frac in BRAKING_FRACTIONS] + [np.full(close.shape, cfg.grasp.squeeze_speed_max)]
+    n = len(speeds)
+    pulls = pullout_current_array(m, drv, np.concatenate(speeds), np.tile(limit, n), np.tile(supply, n))
+    frictions = [_tabulate(lambda x: friction_torque(m, drv, x), w) for w in speeds[:-1]]
+    amplitudes = closing_amplitude_array(m, drv, np.concatenate((speeds[0], speeds[-2])),
+                                         np.concatenate((frictions[0], frictions[-1])), np.tile(limit, 2),
+                                         np.tile(supply, 2))
+    per_design = [p[inverse] for p in np.split(pulls, n)]
+    closing, rest = (a[inverse] for a in np.split(amplitudes, 2))
+    return (tuple(per_design[:-1]), (closing, rest), tuple(f[inverse] for f in frictions),
+            (per_design[-1], friction_torque(m, drv, cfg.grasp.squeeze_speed_max)))
+
+
 def evaluate(d: Designs, cfg: SystemConfig, setup: GraspSetup | None = None) -> SweepResult:
     """The quasi-static model on numpy arrays, each model function once per distinct value (module docstring)."""
     s = setup or grasp_setup(cfg)
@@ -390,27 +433,7 @@ def evaluate(d: Designs, cfg: SystemConfig, setup: GraspSetup | None = None) -> 
     kin = FingerKinematics(cfg.finger)
     scale = d.ratio * kin.drive_per_motor  # shaft torque enters the statics as tau * G / r_p
 
-    drivers: dict[tuple[float, float], DriverParams] = {}
-
-    def driver(i: float, v: float) -> DriverParams:
-        drv = drivers.get((i, v))
-        if drv is None:
-            drv = drivers[(i, v)] = replace(cfg.driver, current_limit=i, supply_voltage=v)
-        return drv
-
-    def pull(i: float, v: float, w: float) -> float:
-        return pullout_current(m, driver(i, v), w)
-
-    def amplitude(i: float, v: float, w: float) -> float:
-        return closing_amplitude(m, driver(i, v), w)
-
-    speeds = [frac * d.close_speed for frac in BRAKING_FRACTIONS]
-    pulls = tuple(_tabulate(pull, d.current_limit, d.supply_voltage, w) for w in speeds)
-    currents = (_tabulate(amplitude, d.current_limit, d.supply_voltage, speeds[0]),
-                _tabulate(amplitude, d.current_limit, d.supply_voltage, speeds[-1]))
-    frictions = tuple(_tabulate(lambda x: friction_torque(m, cfg.driver, x), w) for w in speeds)
-    w_sq = np.full(len(d), cfg.grasp.squeeze_speed_max)
-    squeeze = (_tabulate(pull, d.current_limit, d.supply_voltage, w_sq), friction_torque(m, cfg.driver, w_sq[0]))
+    pulls, currents, frictions, squeeze = _current_terms(d, cfg)
     per_safe, per_pull = holding_torque(m, 1.0, SAFE_LOAD_ANGLE), holding_torque(m, 1.0, PULLOUT_LOAD_ANGLE)
     torques = [m.gear_efficiency * torque for torque in _torques(cfg, per_safe, per_pull, pulls, frictions, squeeze)]
     f0 = kin.fingertip_force_from_shaft_torque(0.0, s.q1, s.normal)
