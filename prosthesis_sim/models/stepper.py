@@ -499,44 +499,61 @@ class _LoopArrays:
         return out
 
 
-def _loop_arrays(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any,
-                 supply_voltage: Any) -> tuple[_LoopArrays, tuple[int, ...]]:
-    """The flattened loop of the broadcast inputs (None: the driver's value) and their broadcast shape."""
+def _loop_arrays(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any, supply_voltage: Any,
+                 *more: Any) -> tuple[_LoopArrays, tuple[int, ...], list[FloatArray]]:
+    """The flat loop of the broadcast inputs (None: the driver's current limit and supply), their broadcast shape
+    and the further inputs ``more`` broadcast and flattened alike (None stays None)."""
     current = driver.current_limit if current_limit is None else current_limit
     supply = driver.supply_voltage if supply_voltage is None else supply_voltage
-    shape = np.broadcast_shapes(np.shape(omega), np.shape(current), np.shape(supply))
-    return _LoopArrays.of(motor, driver, omega, current, supply), shape
+    given = [x for x in more if x is not None]
+    shape = np.broadcast_shapes(*(np.shape(x) for x in (omega, current, supply, *given)))
+    flat = [np.ravel(np.broadcast_to(np.asarray(x, dtype=float), shape)) for x in (omega, current, supply, *given)]
+    extras = iter(flat[3:])
+    return (_LoopArrays.of(motor, driver, flat[0], flat[1], flat[2]), shape,
+            [next(extras) if x is not None else None for x in more])  # type: ignore[misc]
 
 
-def pullout_current_array(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any = None,
-                          supply_voltage: Any = None) -> FloatArray:
-    """:func:`pullout_current` on broadcast arrays of rotor speed, current limit and supply voltage (None: the
-    driver's): ``Im(i)`` of :func:`regulated_current` at :func:`pullout_load_angle`, not negative. The same
-    equations and iterations (:class:`_LoopArrays`), equal to the scalar function to rounding
-    (``test/test_pullout.py``)."""
-    loop, shape = _loop_arrays(motor, driver, omega, current_limit, supply_voltage)
+def pullout_load_angle_array(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any = None,
+                             supply_voltage: Any = None) -> FloatArray:
+    """:func:`pullout_load_angle` on broadcast arrays of rotor speed, current limit and supply voltage (None: the
+    driver's): the unclamped ``-pi/2 - atan(Nr omega L / (R + L/tau))``, or the same golden-section search where
+    the clamp cuts in (:class:`_LoopArrays`)."""
+    loop, shape, _ = _loop_arrays(motor, driver, omega, current_limit, supply_voltage)
     with np.errstate(divide="ignore", invalid="ignore"):  # frozen points of the regula falsi
-        out: FloatArray = np.maximum(0.0, loop.settle(loop.pullout_angle())).reshape(shape)
+        out: FloatArray = loop.pullout_angle().reshape(shape)
     return out
 
 
+def pullout_current_array(motor: StepperParams, driver: DriverParams, omega: Any, current_limit: Any = None,
+                          supply_voltage: Any = None, pullout_angle: Any = None) -> FloatArray:
+    """:func:`pullout_current` on broadcast arrays of rotor speed, current limit and supply voltage (None: the
+    driver's): ``Im(i)`` of :func:`regulated_current` at :func:`pullout_load_angle`, not negative. The same
+    equations and iterations (:class:`_LoopArrays`), equal to the scalar function to rounding
+    (``test/test_pullout.py``). ``pullout_angle``: :func:`pullout_load_angle_array` of the same points, if known."""
+    loop, shape, (angle,) = _loop_arrays(motor, driver, omega, current_limit, supply_voltage, pullout_angle)
+    with np.errstate(divide="ignore", invalid="ignore"):  # frozen points of the regula falsi
+        out: FloatArray = np.maximum(0.0, loop.settle(loop.pullout_angle() if angle is None else angle))
+    return out.reshape(shape)
+
+
 def operating_current_array(motor: StepperParams, driver: DriverParams, omega: Any, torque: Any,
-                            current_limit: Any = None, supply_voltage: Any = None) -> npt.NDArray[np.complex128]:
+                            current_limit: Any = None, supply_voltage: Any = None, pullout_angle: Any = None,
+                            ) -> npt.NDArray[np.complex128]:
     """:func:`operating_current` on broadcast arrays (speed, torque, current limit, supply voltage; None: the
     driver's): the loop's phasor on the stable branch where ``Km Im(i)`` is ``torque`` (bisection between the
     pull-out angle and half a turn after it), the pull-out phasor beyond the pull-out torque. Equal to the scalar
-    function to rounding (``test/test_pullout.py``)."""
-    loop, shape = _loop_arrays(motor, driver, np.broadcast_to(omega, np.broadcast_shapes(np.shape(omega),
-                                                                                         np.shape(torque))),
-                               current_limit, supply_voltage)
-    wanted = np.ravel(np.broadcast_to(np.asarray(torque, dtype=float), shape)) / motor.torque_constant
+    function to rounding (``test/test_pullout.py``). ``pullout_angle``: :func:`pullout_load_angle_array` of the
+    same points, if known."""
+    loop, shape, (wanted, angle) = _loop_arrays(motor, driver, omega, current_limit, supply_voltage, torque,
+                                                pullout_angle)
     with np.errstate(divide="ignore", invalid="ignore"):  # frozen points of the regula falsi
-        return _operating_phasor(loop, wanted).reshape(shape)
+        lo = loop.pullout_angle() if angle is None else angle
+        return _operating_phasor(loop, wanted / motor.torque_constant, lo).reshape(shape)
 
 
-def _operating_phasor(loop: _LoopArrays, wanted: FloatArray) -> npt.NDArray[np.complex128]:
-    """:func:`operating_current_array` on the flat loop, ``wanted`` the torque-axis current [A]."""
-    lo = loop.pullout_angle()
+def _operating_phasor(loop: _LoopArrays, wanted: FloatArray, lo: FloatArray) -> npt.NDArray[np.complex128]:
+    """:func:`operating_current_array` on the flat loop, ``wanted`` the torque-axis current [A], ``lo`` the
+    pull-out angle."""
     i = loop.settle_phasor(lo)
     search = np.flatnonzero(~(i.imag <= wanted))
     if search.size:
@@ -1388,6 +1405,7 @@ __all__: list[str] = [
     "pullout_current",
     "pullout_current_array",
     "pullout_load_angle",
+    "pullout_load_angle_array",
     "reference_trajectory",
     "regulated_current",
     "regulator_saturates",

@@ -83,6 +83,7 @@ from prosthesis_sim.models.stepper import (
     operating_current_array,
     pullout_current,
     pullout_current_array,
+    pullout_load_angle_array,
 )
 from prosthesis_stack.reference import Scenario
 from prosthesis_stack.system import SystemConfig
@@ -255,10 +256,12 @@ def closing_amplitude(motor: StepperParams, driver: DriverParams, omega: float) 
 
 
 def closing_amplitude_array(motor: StepperParams, driver: DriverParams, omega: FloatArray, friction: FloatArray,
-                            current_limit: FloatArray, supply_voltage: FloatArray) -> FloatArray:
+                            current_limit: FloatArray, supply_voltage: FloatArray,
+                            pullout_angle: FloatArray | None = None) -> FloatArray:
     """:func:`closing_amplitude` on arrays (:func:`operating_current_array`), given the motor's friction torque
-    ``friction`` at each speed."""
-    out: FloatArray = np.abs(operating_current_array(motor, driver, omega, friction, current_limit, supply_voltage))
+    ``friction`` at each speed (and the pull-out load angle there, if known)."""
+    out: FloatArray = np.abs(operating_current_array(motor, driver, omega, friction, current_limit, supply_voltage,
+                                                     pullout_angle))
     return out
 
 
@@ -415,11 +418,14 @@ def _current_terms(d: Designs, cfg: SystemConfig) -> tuple[tuple[FloatArray, ...
     limit, supply, close = d.current_limit[first], d.supply_voltage[first], d.close_speed[first]
     speeds = [frac * close for frac in BRAKING_FRACTIONS] + [np.full(close.shape, cfg.grasp.squeeze_speed_max)]
     n = len(speeds)
-    pulls = pullout_current_array(m, drv, np.concatenate(speeds), np.tile(limit, n), np.tile(supply, n))
+    limits, supplies = np.tile(limit, n), np.tile(supply, n)
+    angles = pullout_load_angle_array(m, drv, np.concatenate(speeds), limits, supplies)
+    pulls = pullout_current_array(m, drv, np.concatenate(speeds), limits, supplies, angles)
     frictions = [_tabulate(lambda x: friction_torque(m, drv, x), w) for w in speeds[:-1]]
+    at_ends = np.concatenate([np.arange(limit.size), (n - 2) * limit.size + np.arange(limit.size)])
     amplitudes = closing_amplitude_array(m, drv, np.concatenate((speeds[0], speeds[-2])),
-                                         np.concatenate((frictions[0], frictions[-1])), np.tile(limit, 2),
-                                         np.tile(supply, 2))
+                                         np.concatenate((frictions[0], frictions[-1])), limits[at_ends],
+                                         supplies[at_ends], angles[at_ends])
     per_design = [p[inverse] for p in np.split(pulls, n)]
     closing, rest = (a[inverse] for a in np.split(amplitudes, 2))
     return (tuple(per_design[:-1]), (closing, rest), tuple(f[inverse] for f in frictions),
