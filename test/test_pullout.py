@@ -11,13 +11,21 @@ import itertools
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from prosthesis_base.params import replace
 from prosthesis_sim.design import pullout
 from prosthesis_sim.models.linear import current_lag, electrical_damping
 from prosthesis_sim.models.stepper import (
     clamp_gain,
+    clamp_gain_array,
+    operating_current,
+    operating_current_array,
+    pullout_current,
+    pullout_current_array,
     pullout_load_angle,
+    pullout_load_angle_array,
     regulated_current,
     regulator_saturates,
     stepper_preset,
@@ -131,3 +139,37 @@ def test_clamp_gain_is_one_unclipped_and_tends_to_the_square_wave() -> None:
     assert clamp_gain(1e6, 1.0) * 1e6 == pytest.approx(4.0 / math.pi, rel=1e-6), "fundamental of a square wave"
     gains = [clamp_gain(a, 1.0) for a in (1.1, 1.5, 3.0)]
     assert gains[0] > gains[1] > gains[2], "the harder the clip, the smaller the share of the fundamental"
+
+
+ARRAY_RTOL = 1e-9  #: array against scalar current-loop functions: relative, ...
+ARRAY_ATOL = 1e-12  #: ... and absolute [A, rad] for values at zero (no torque-axis current left)
+
+
+@pytest.mark.parametrize("preset", pullout.PRESETS)
+@pytest.mark.parametrize("compensation", [0.0, 0.6])
+def test_the_array_current_loop_equals_the_scalar_one(preset: str, compensation: float) -> None:
+    motor, shipped = stepper_preset(preset)
+    driver = replace(shipped, back_emf_compensation=compensation)
+    top = driver.supply_voltage / motor.torque_constant  # back-EMF = supply
+    speeds = [0.0, 0.05 * top, 0.3 * top, 0.7 * top, -0.7 * top, top, 1.1 * top, 1.6 * top]
+    currents = [0.4 * driver.current_limit, driver.current_limit]
+    supplies = [0.3 * motor.phase_resistance * driver.current_limit, driver.supply_voltage]  # clamped at rest too
+    w, i, v = (np.ravel(x) for x in np.meshgrid(speeds, currents, supplies, indexing="ij"))
+    drivers = [replace(driver, current_limit=float(a), supply_voltage=float(b)) for a, b in zip(i, v, strict=True)]
+    angles = [pullout_load_angle(motor, d, float(x)) for d, x in zip(drivers, w, strict=True)]
+    clamped = [regulator_saturates(motor, d, float(x), a) for d, x, a in zip(drivers, w, angles, strict=True)]
+    assert any(clamped) and not all(clamped), "the grid has clamped and unclamped pull-out points"
+    assert any(c for c, x in zip(clamped, w, strict=True) if x == 0.0), "and a clamped standstill"
+
+    def same(array: object, scalar: list[complex] | list[float]) -> None:
+        np.testing.assert_allclose(array, scalar, rtol=ARRAY_RTOL, atol=ARRAY_ATOL)
+
+    same(pullout_load_angle_array(motor, driver, w, i, v), angles)
+    same(pullout_current_array(motor, driver, w, i, v),
+         [pullout_current(motor, d, float(x)) for d, x in zip(drivers, w, strict=True)])
+    for fraction in (0.05, 0.5, 2.0):  # of the stall torque: light loads, and beyond pull-out (the pull-out phasor)
+        torque = fraction * motor.torque_constant * i
+        same(operating_current_array(motor, driver, w, torque, i, v),
+             [operating_current(motor, d, float(x), float(t)) for d, x, t in zip(drivers, w, torque, strict=True)])
+    amplitudes = np.array([0.5, 1.0, 1.01, 3.0, 1e6])
+    same(clamp_gain_array(amplitudes, np.ones(5)), [clamp_gain(float(a), 1.0) for a in amplitudes])
