@@ -54,11 +54,12 @@ own function; this module only adds them up:
 
 :func:`sweep_vectorized` evaluates the model functions once per distinct value (the transmission's statics at a
 fixed pose are affine in the shaft torque and scale with ``G / r_p``, the currents depend on ``(omega, I, V)``
-only) and combines them on arrays; :func:`sweep_loop` calls every model function for every design on that
-design's own parameter objects. Both share one copy of the arithmetic that combines them (:func:`_combine`);
-``test/test_design_sweep.py`` checks they agree, ``prosthesis bench`` compares their speed. The Pareto front, the
-answers and the CLI are in :mod:`prosthesis_stack.design.front`, the dynamic re-run in
-:mod:`prosthesis_stack.design.verify`.
+only; the current loop's array versions, :func:`pullout_current_array` and :func:`operating_current_array`, run
+once on every distinct ``(I, V, closing speed)`` at all its speeds) and combines them on arrays;
+:func:`sweep_loop` calls every model function (the scalar ones) for every design on that design's own parameter
+objects. Both share one copy of the arithmetic that combines them (:func:`_combine`); ``test/test_design_sweep.py``
+checks they agree, ``prosthesis bench`` compares their speed. The Pareto front, the answers and the CLI are in
+:mod:`prosthesis_stack.design.front`, the dynamic re-run in :mod:`prosthesis_stack.design.verify`.
 """
 
 from __future__ import annotations
@@ -433,7 +434,8 @@ def _current_terms(d: Designs, cfg: SystemConfig) -> tuple[tuple[FloatArray, ...
 
 
 def evaluate(d: Designs, cfg: SystemConfig, setup: GraspSetup | None = None) -> SweepResult:
-    """The quasi-static model on numpy arrays, each model function once per distinct value (module docstring)."""
+    """The quasi-static model on numpy arrays, each model function once per distinct value, the current loop's
+    array functions once on all designs (module docstring)."""
     s = setup or grasp_setup(cfg)
     m = cfg.motor
     kin = FingerKinematics(cfg.finger)
