@@ -400,7 +400,7 @@ class _LoopArrays:
     r: float
     l_tau: float
     gain_r: float
-    reactance: npt.NDArray[np.complex128]  #: j Nr |omega| L [ohm]
+    impedance: npt.NDArray[np.complex128]  #: R + j Nr |omega| L [ohm]
     emf: npt.NDArray[np.complex128]  #: back-EMF phasor j Km |omega| [V]
     c_emf: npt.NDArray[np.complex128]  #: its fed-forward part c E [V]
     current: FloatArray  #: current_limit [A]
@@ -414,11 +414,11 @@ class _LoopArrays:
         speed = np.abs(w)
         r, l_tau = motor.phase_resistance, motor.phase_inductance / tau
         emf = 1j * (motor.torque_constant * speed)
-        return cls(r, l_tau, r + l_tau, 1j * (motor.rotor_teeth * speed * motor.phase_inductance), emf,
+        return cls(r, l_tau, r + l_tau, r + 1j * (motor.rotor_teeth * speed * motor.phase_inductance), emf,
                    driver.back_emf_compensation * emf, current, supply, w == 0.0)
 
     def take(self, index: npt.NDArray[np.intp]) -> _LoopArrays:
-        return _LoopArrays(self.r, self.l_tau, self.gain_r, self.reactance[index], self.emf[index],
+        return _LoopArrays(self.r, self.l_tau, self.gain_r, self.impedance[index], self.emf[index],
                            self.c_emf[index], self.current[index], self.supply[index], self.dc[index])
 
     def drive(self, load_angle: FloatArray) -> npt.NDArray[np.complex128]:
@@ -428,7 +428,7 @@ class _LoopArrays:
 
     def current_at(self, drive: npt.NDArray[np.complex128], gain: FloatArray | float) -> npt.NDArray[np.complex128]:
         """``i = (k (R + L/tau) i_ref + (k c - 1) E) / (R + k L/tau + j Nr omega L)`` with the clamp's gain ``k``."""
-        out: npt.NDArray[np.complex128] = (gain * drive - self.emf) / (self.r + gain * self.l_tau + self.reactance)
+        out: npt.NDArray[np.complex128] = (gain * drive - self.emf) / (gain * self.l_tau + self.impedance)
         return out
 
     def settle(self, load_angle: FloatArray) -> FloatArray:
@@ -447,17 +447,18 @@ class _LoopArrays:
         clipped = np.flatnonzero(over & ~self.dc)
         if clipped.size:
             sub, sub_drive = self.take(clipped), drive[clipped]
-            i[clipped] = sub.current_at(sub_drive, sub.gain(sub_drive))
+            i[clipped] = sub.current_at(sub_drive, sub.gain(sub_drive, v[clipped]))
         return i
 
-    def gain(self, drive: npt.NDArray[np.complex128]) -> FloatArray:
-        """The clamp's gain consistent with the regulator voltage (:meth:`_Loop.settle`'s Illinois regula falsi)."""
+    def gain(self, drive: npt.NDArray[np.complex128], unclamped: FloatArray) -> FloatArray:
+        """The clamp's gain consistent with the regulator voltage (:meth:`_Loop.settle`'s Illinois regula falsi),
+        ``unclamped`` the voltage's modulus at gain 1."""
 
         def excess(gain: FloatArray | float) -> FloatArray:
             return _clamp_gains(np.abs(drive - self.l_tau * self.current_at(drive, gain)), self.supply) - gain
 
         shape = drive.shape
-        lo, hi, f_lo, f_hi = np.zeros(shape), np.ones(shape), excess(0.0), excess(1.0)
+        lo, hi, f_lo, f_hi = np.zeros(shape), np.ones(shape), excess(0.0), _clamp_gains(unclamped, self.supply) - 1.0
         mid, last_up, last_down = np.ones(shape), np.zeros(shape, dtype=bool), np.zeros(shape, dtype=bool)
         active = np.ones(shape, dtype=bool)
         for _ in range(_GAIN_ITERATIONS):
@@ -469,14 +470,14 @@ class _LoopArrays:
             up = active & (f_mid > 0.0)
             down = active & ~up
             lo, hi = np.where(up, mid, lo), np.where(down, mid, hi)
-            f_hi = np.where(down, f_mid, np.where(up & last_up, 0.5 * f_hi, f_hi))
-            f_lo = np.where(up, f_mid, np.where(down & last_down, 0.5 * f_lo, f_lo))
+            f_hi = np.where(down, f_mid, f_hi * np.where(up & last_up, 0.5, 1.0))
+            f_lo = np.where(up, f_mid, f_lo * np.where(down & last_down, 0.5, 1.0))
             last_up, last_down = up, down  # a frozen point stays frozen
         return mid
 
     def pullout_angle(self) -> FloatArray:
         """:meth:`_Loop.pullout_angle`: the unclamped angle, or the golden-section search where it saturates."""
-        angle: FloatArray = -0.5 * math.pi - np.arctan2(self.reactance.imag, self.gain_r)
+        angle: FloatArray = -0.5 * math.pi - np.arctan2(self.impedance.imag, self.gain_r)
         drive = self.drive(angle)
         clamped = np.flatnonzero(np.abs(drive - self.l_tau * self.current_at(drive, 1.0)) > self.supply)
         if clamped.size:
