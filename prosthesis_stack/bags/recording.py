@@ -148,8 +148,8 @@ class LockstepStamps:
     A stamped message (first field a Header or a Time) gets its stamp; an unstamped one (String, Bool, Float64)
     and ``/diagnostics`` get the current step's time: the newest of the stamps seen on ``step_topics`` (which
     include ``/clock``). While t_0 repeats at start-up every participant republishes its initial outputs: a
-    ``step_topics`` message with the same bag time as the one before on its topic (for an unstamped one, also
-    the same bytes) is a repeat, and dropped (:meth:`stamp` returns None).
+    ``step_topics`` message, or any stamped one, with the same bag time as the one before on its topic (for an
+    unstamped one, also the same bytes) is a repeat, and dropped (:meth:`stamp` returns None).
     """
 
     def __init__(self, step_topics: Iterable[str], stamped: Callable[[str], bool]) -> None:
@@ -174,12 +174,13 @@ class LockstepStamps:
         t = cdr_stamp_ns(data) if stamped else None
         if t is None:
             t = max(self.now_ns, 0)
-        if topic in self.step_topics:
+        step_topic = topic in self.step_topics
+        if step_topic or stamped:  # a stamped observation topic (motor/driver) repeats its t_0 outputs too
             last = self._last.get(topic)
             if last is not None and last[0] == t and (stamped or last[1] == data):
                 self.repeats_dropped += 1
                 return None
             self._last[topic] = (t, b"" if stamped else data)
-            if stamped and t > self.now_ns:
+            if step_topic and stamped and t > self.now_ns:
                 self.now_ns = t
         return t
