@@ -57,7 +57,7 @@ class Bringup:
 
     def pid(self, node: str) -> int | None:
         """PID of the running process of ``node`` (executable name) among the bring-up's children."""
-        out = subprocess.run(["ps", "-o", "pid=,args=", "--ppid", str(self.proc.pid)], capture_output=True,
+        out = subprocess.run(["ps", "-ww", "-o", "pid=,args=", "--ppid", str(self.proc.pid)], capture_output=True,
                              text=True, check=False).stdout
         for row in out.splitlines():
             pid, _, args = row.strip().partition(" ")
