@@ -126,6 +126,7 @@ class Observer:
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, WATCH_QOS)
         self.command = n.create_publisher(Float64, f"{NS}/grasp/command", 10)
         self.error: Exception | None = None
+        self._clients: dict[str, Any] = {}
         self.executor = make_executor(self.context)  # EventsExecutor: keeps up with a graph running flat out
         self.executor.add_node(n)
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -207,14 +208,16 @@ class Observer:
 
     # --- parameters, as ros2 param does it: the node's parameter services
     def _call(self, node: str, service: str, srv: Any, request: Any, timeout: float = 30.0) -> Any:
-        client = self.node.create_client(srv, f"{node}/{service}")
-        try:
-            assert self.wait(client.service_is_ready, timeout), f"{node}/{service} never offered"
-            future = client.call_async(request)
-            assert self.wait(future.done, timeout), f"no answer from {node}/{service}"
-            return future.result()
-        finally:
-            self.node.destroy_client(client)
+        """One call; the client is kept for the next (as a parameter tool keeps its clients: creating hundreds of
+        DDS endpoints one after the other is discovery churn that a graph running flat out answers late)."""
+        name = f"{node}/{service}"
+        if name not in self._clients:
+            self._clients[name] = self.node.create_client(srv, name)
+        client = self._clients[name]
+        assert self.wait(client.service_is_ready, timeout), f"{name} never offered"
+        future = client.call_async(request)
+        assert self.wait(future.done, timeout), f"no answer from {name}"
+        return future.result()
 
     def parameters(self, node: str) -> dict[str, tuple[Any, ParameterDescriptor]]:
         """Every parameter of ``node`` but ROS's own (``use_sim_time``, ``qos_overrides.*``, ...): name -> (value,

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
 import subprocess
+import sys
+import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,6 +20,45 @@ import pytest
 from prosthesis_base import domains
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
+# Every process a test starts inherits this mark (through bring-ups and launch files too), so whatever outlives its
+# test can be found and stopped, orphans included.
+SESSION_MARK = "PROSTHESIS_TEST_SESSION"
+os.environ[SESSION_MARK] = str(os.getpid())
+
+
+def _environment(pid: int) -> dict[str, str]:
+    try:
+        raw = Path(f"/proc/{pid}/environ").read_bytes()
+    except OSError:  # gone, or not ours to read
+        return {}
+    return dict(item.split("=", 1) for item in raw.decode(errors="replace").split("\0") if "=" in item)
+
+
+def leftover_processes(domain: int | None = None) -> list[int]:
+    """Processes this session started (on ``domain``, if given) that are still running."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        env = _environment(int(entry.name))
+        if env.get(SESSION_MARK) != os.environ[SESSION_MARK]:
+            continue
+        if (domain is None or env.get("ROS_DOMAIN_ID") == str(domain)) and alive(int(entry.name)):
+            found.append(int(entry.name))
+    return found
+
+
+def kill_leftovers(domain: int | None = None) -> list[str]:
+    """SIGKILL what :func:`leftover_processes` finds; the command lines of what was killed."""
+    killed = []
+    for pid in leftover_processes(domain):
+        try:
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            os.kill(pid, signal.SIGKILL)
+        except (OSError, ProcessLookupError):
+            continue
+        killed.append(f"{pid}: {command.strip()}")
+    return killed
 
 
 def release_ros_entities() -> None:
@@ -36,6 +79,10 @@ def claimed_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
                 yield domain
             finally:
                 release_ros_entities()
+                killed = kill_leftovers(domain)
+                if killed:
+                    warnings.warn(f"processes outlived their test on ROS domain {domain}, killed: {killed}",
+                                  stacklevel=1)
     except domains.NoFreeDomainError as exc:
         pytest.fail(str(exc))
 
@@ -118,3 +165,26 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
     uses_ros = ROS_FIXTURES & set(getattr(item, "fixturenames", ()))
     if uses_ros and item.get_closest_marker("graph") is None:
         pytest.fail(f"{item.nodeid} uses {', '.join(sorted(uses_ros))}: mark it @pytest.mark.graph", pytrace=False)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    session.config.stash[EXIT_STATUS] = int(exitstatus)
+
+
+EXIT_STATUS = pytest.StashKey[int]()
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """End the run once pytest has reported: a DDS participant or executor thread left behind by a failed graph test
+    can block the interpreter's finalisation for ever (a CI run sat 64 minutes after its summary)."""
+    kill_leftovers()
+    if hasattr(config, "workerinput") or EXIT_STATUS not in config.stash or "pytest" not in sys.argv[0]:
+        return  # an xdist worker, or pytest run inside another program: leave that process alone
+    lingering = [t.name for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon]
+    if lingering:
+        print(f"conftest: ending the run with non-daemon threads still running: {lingering}", file=sys.stderr)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(config.stash[EXIT_STATUS])

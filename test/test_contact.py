@@ -201,6 +201,7 @@ def test_random_penetration_histories_dissipate_and_never_pull(
     wherever the pad does not overlap, and the work done on the object is never less than what it stores."""
     k, h = 1000.0, 2e-3
     x, r, work = 0.0, 0.0, 0.0
+    kink_error = 0.0  # the trapezoid rule's error bound over steps where the contact opens or closes
     for target, duration in moves:
         steps = max(1, round(duration / h))
         v = (target - x) / (steps * h)
@@ -214,8 +215,10 @@ def test_random_penetration_histories_dissipate_and_never_pull(
             x += v * h
             f_end = normal_force(k, 1.0, 0.0, g, x, v, r)
             work += 0.5 * (f_start + f_end) * v * h
+            if (f_start > 0.0) != (f_end > 0.0):
+                kink_error += 0.5 * abs(f_end - f_start) * abs(v * h)
             assert f_end >= 0.0, "no adhesion"
             if x <= 0.0:
                 assert f_end == 0.0, "no force from nothing: no overlap, no force"
             stored = contact_potential(k, 1.0, g, x, r)
-            assert work >= stored - 1e-9 - 1e-4 * abs(work), f"W = {work:.3e} J < V = {stored:.3e} J"
+            assert work >= stored - 1e-9 - 1e-4 * abs(work) - kink_error, f"W = {work:.3e} J < V = {stored:.3e} J"

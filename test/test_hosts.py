@@ -124,8 +124,11 @@ def test_no_clock_leaves_sim_clock_to_another_host_and_a_wrong_name_fails_fast()
 
 def test_launch_files_take_nodes_and_clock_arguments() -> None:
     """No ROS: ``nodes:=`` and ``clock:=`` of prosthesis.launch.py (hand/plant/record include it) select the
-    same launches as ``--nodes`` and ``--no-clock``."""
-    from launch import LaunchContext
+    same launches as ``--nodes`` and ``--no-clock`` (needs the ``launch`` package of the ros2cli kit)."""
+    if os.environ.get("PROSTHESIS_REQUIRE_ROS2") == "1":
+        from launch import LaunchContext
+    else:
+        LaunchContext = pytest.importorskip("launch", reason="no launch package (the ros2cli kit)").LaunchContext
 
     module_spec = importlib.util.spec_from_file_location("prosthesis_launch", ROOT / "launch" /
                                                          "prosthesis.launch.py")

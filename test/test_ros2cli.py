@@ -212,6 +212,18 @@ def class_user(install: Path, ros2: Path, tmp_path_factory: pytest.TempPathFacto
     return User(install, ros2, tmp_path_factory.mktemp("user"))
 
 
+def survivors(pids: list[int]) -> list[str]:
+    """What is left of ``pids``: command line, state and parent of each, to tell a hung shutdown from a lost signal."""
+    out = []
+    for pid in (p for p in pids if alive(p)):
+        status = dict(line.split(":\t", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                      if ":\t" in line)
+        command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        out.append(f"{pid} state={status.get('State')} ppid={status.get('PPid')} "
+                   f"wchan={Path(f'/proc/{pid}/wchan').read_text()} {command}")
+    return out
+
+
 def launched(user: User, *args: str) -> Iterator[Launched]:
     graph = Launched(user, *args)
     try:
@@ -383,7 +395,8 @@ class TestRealtimePlantLaunch:
         """ros2 launch itself exits at once on SIGTERM (upstream; it warns of orphans): the nodes stop with it."""
         pids = graph.node_pids()
         graph.stop("sigterm")
-        assert wait_for(lambda: not any(alive(pid) for pid in pids), 60.0), "no node outlives the launch"
+        assert wait_for(lambda: not any(alive(pid) for pid in pids), 60.0), (
+            f"no node outlives the launch: {survivors(pids)}\n{graph.text()}")
 
 
 # -- ros2 launch: lockstep, your controller as a participant ----------------------------------------------------

@@ -77,7 +77,7 @@ def test_a_signal_to_one_node_ends_it_with_exit_code_0(context: Context, sig: si
 # itself in a file and then takes 30 s, as a slow import on a loaded machine would, so that the test's SIGINT is
 # sure to land in the middle of the imports.
 SLOW_IMPORT = """
-import os, sys, time
+import os, sys, threading
 
 class SlowImport:
     done = False
@@ -86,7 +86,8 @@ class SlowImport:
         if not SlowImport.done and name in ("numpy", "rclpy"):
             SlowImport.done = True
             open(os.environ["SLOW_IMPORT_MARK"], "w").close()
-            time.sleep(30)
+            for _ in range(300):  # the import stalls here until the signal comes (a handler runs between slices)
+                threading.Event().wait(0.1)
         return None
 
 sys.meta_path.insert(0, SlowImport())

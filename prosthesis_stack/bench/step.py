@@ -7,7 +7,7 @@ graph's error at a step is the in-process Jacobi run's distance from the monolit
 exchanging every 0.1 ms finger sub-step) at the same macro step (the controller runs at the macro step in
 both): final grip force, the largest joint angle difference over the run, the contact-onset time. Scenario:
 20 N at 0.05 s, 1.2 s (test/test_coupling.py). Speed: :func:`prosthesis_stack.bench.lockstep.graph_rtf` of the
-real graph, one process per node and composed, over a grasp of 1 s (quick 0.2 s) at each step.
+real graph, one process per node and composed, over a grasp of 1 s (quick: 0.2 s, at 1 and 5 ms only) at each step.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import math
 from prosthesis_stack.bench import Section
 
 STEPS_MS = (0.5, 1.0, 2.0, 5.0)
+QUICK_STEPS_MS = (1.0, 5.0)  # ``--quick`` (the test of the bench): the goal's step and the coarsest
 
 
 def accuracy(step: float) -> tuple[float, float, float]:
@@ -44,7 +45,7 @@ def run(quick: bool) -> Section:
     section = Section()
     duration = 0.2 if quick else 1.0
     section.details.append("step | force error | angle error | onset | RTF one process per node | RTF composed")
-    for ms in STEPS_MS:
+    for ms in QUICK_STEPS_MS if quick else STEPS_MS:
         step = ms * 1e-3
         force, angle, onset = accuracy(step)
         rtf = []
