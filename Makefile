@@ -22,8 +22,9 @@ $(STAMP): setup.py setup.cfg package.xml prosthesis_stack/registry.py
 demo: $(STAMP)
 	$(BIN)/prosthesis demo
 
+# Two workers: the graph tests one after the other on one, the ROS-free tests on the other (test/conftest.py).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LAYERS) test

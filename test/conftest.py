@@ -159,6 +159,14 @@ def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
 ROS_FIXTURES = frozenset({"ros_domain", "module_ros_domain", "context"})
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under ``pytest -n 2 --dist loadgroup`` (``make test``) every graph test runs on one worker, one graph at a
+    time as in a serial run, while the other worker takes the ROS-free tests."""
+    for item in items:
+        if item.get_closest_marker("graph") is not None:
+            item.add_marker(pytest.mark.xdist_group("graph"))
+
+
 def pytest_runtest_setup(item: pytest.Item) -> None:
     """A test that claims a ROS domain starts nodes: it must say so with ``@pytest.mark.graph`` (``-m "not graph"``
     then runs the ROS-free suite)."""
