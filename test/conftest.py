@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import signal
@@ -165,6 +166,25 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if item.get_closest_marker("graph") is not None:
             item.add_marker(pytest.mark.xdist_group("graph"))
+
+
+ROS_FREE_NICENESS = 10
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item: pytest.Item) -> Iterator[None]:
+    """Under xdist a ROS-free test runs at a lower CPU priority, so that the graph test on the other worker (a
+    realtime plant keeping 1 kHz, a lockstep ping-pong) gets the core it would have in a serial run."""
+    lower = hasattr(item.config, "workerinput") and item.get_closest_marker("graph") is None
+    before = os.getpriority(os.PRIO_PROCESS, 0)
+    if lower:
+        os.setpriority(os.PRIO_PROCESS, 0, max(before, ROS_FREE_NICENESS))
+    try:
+        return (yield)
+    finally:
+        if lower:  # not root: the worker stays niced, graph tests included (no worse than before)
+            with contextlib.suppress(PermissionError):
+                os.setpriority(os.PRIO_PROCESS, 0, before)
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:

@@ -76,7 +76,8 @@ def test_lockstep_recording_mcap(ros_domain: int, tmp_path: Path) -> None:
     assert summary_line and "lost 0, write errors 0" in summary_line[0], summary_line
     assert "ticks acknowledged" in summary_line[0]
     clock_log = (logs / "sim_clock.log").read_text()
-    assert "all 7 participants ready" in clock_log and "bag_recorder" not in clock_log  # never dropped
+    assert "all 7 participants ready" in clock_log, clock_log
+    assert "continuing without" not in clock_log, clock_log  # nobody dropped, the recorder included
 
 
 @pytest.mark.graph
