@@ -1,7 +1,11 @@
 """All nodes of a graph in one process with one executor (``prosthesis bringup --composed``).
 
-Run as ``python -m prosthesis_stack.composed PLAN.json`` where the plan lists name, namespace and params-file
-of every node (written by :class:`prosthesis_stack.graph.Graph`).
+Run as ``python -m prosthesis_stack.composed PLAN.json [--no-intra-process]`` where the plan lists name,
+namespace and params-file of every node (written by :class:`prosthesis_stack.graph.Graph`).
+
+By default the nodes hand their messages to each other in memory (:mod:`prosthesis_base.ros.intra`, as rclcpp's
+intra-process communication); DDS still carries every topic to subscribers outside the process. With
+``--no-intra-process`` every message between them goes through DDS, as between processes.
 """
 
 from __future__ import annotations
@@ -12,24 +16,33 @@ from pathlib import Path
 
 from rclpy.node import Node
 
+from prosthesis_base.ros.intra import intra_process
 from prosthesis_base.ros.runtime import run_nodes
 from prosthesis_stack import registry
 
+NO_INTRA_PROCESS = "--no-intra-process"
 
-def build(plan: list[dict[str, str]]) -> list[Node]:
-    """One node per plan item: the registry's node class in its namespace with its params-file."""
+
+def build(plan: list[dict[str, str]], *, intra: bool = True) -> list[Node]:
+    """One node per plan item: the registry's node class in its namespace with its params-file; with ``intra``,
+    made to deliver to the others in memory (:func:`~prosthesis_base.ros.intra.intra_process`)."""
     nodes: list[Node] = []
     for item in plan:
         args = ["--ros-args", "--params-file", item["params_file"]]
-        nodes.append(registry.node_class(item["name"])(namespace=item["namespace"], cli_args=args))
+        node_class = registry.node_class(item["name"])
+        if intra:
+            node_class = intra_process(node_class)
+        nodes.append(node_class(namespace=item["namespace"], cli_args=args))
     return nodes
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the plan file named on the command line (``python -m prosthesis_stack.composed PLAN.json``)."""
     args = sys.argv[1:] if argv is None else argv
-    plan = json.loads(Path(args[0]).read_text())
-    return run_nodes("composed", lambda: build(plan), [])
+    intra = NO_INTRA_PROCESS not in args
+    (plan_file,) = [a for a in args if a != NO_INTRA_PROCESS]
+    plan = json.loads(Path(plan_file).read_text())
+    return run_nodes("composed", lambda: build(plan, intra=intra), [])
 
 
 if __name__ == "__main__":

@@ -59,6 +59,9 @@ class GraphSpec:
 
     mode: str = "lockstep"
     composed: bool = False
+    #: composed: the nodes hand messages to each other in memory (DDS still carries them out of the process);
+    #: False sends everything through DDS, as between processes (``--no-intra-process``)
+    intra_process: bool = True
     namespace: str = "/finger"
     fingers: int = 1
     controller: bool = True
@@ -269,8 +272,9 @@ class Graph:
     def _start_composed(self) -> None:
         plan_file = self.folder / "composed.json"
         plan_file.write_text(json.dumps(composed_plan(self.local, self.folder)))
+        flags = [] if self.spec.intra_process else ["--no-intra-process"]
         self.processes["composed"] = subprocess.Popen(
-            [sys.executable, "-m", "prosthesis_stack.composed", str(plan_file)],
+            [sys.executable, "-m", "prosthesis_stack.composed", str(plan_file), *flags],
             env=self.env, stdout=self._log("composed"), stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
         )
 

@@ -33,6 +33,9 @@ END_PATIENCE = 15.0  # wall s the participants get to finish the last step of --
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
     parser.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    parser.add_argument("--no-intra-process", action="store_true",
+                        help="composed: the nodes exchange messages through DDS, as between processes (default: in "
+                             "memory, DDS only for subscribers outside the process)")
     parser.add_argument("--namespace", default="/finger", help="finger namespace (default /finger)")
     parser.add_argument("--fingers", type=int, default=1, help="number of fingers (namespaces NS1..NSn if > 1)")
     parser.add_argument("--no-controller", action="store_true", help="plant only: bring your own controller")
@@ -100,7 +103,7 @@ def spec_from_args(args: argparse.Namespace) -> GraphSpec:
     if args.fingers < 1:
         raise ConfigError(f"--fingers {args.fingers}: must be at least 1")
     spec = GraphSpec(
-        mode=args.mode, composed=args.composed, namespace=args.namespace, fingers=args.fingers,
+        mode=args.mode, composed=args.composed, intra_process=not args.no_intra_process, namespace=args.namespace, fingers=args.fingers,
         controller=not args.no_controller, params_files=list(args.params_file),
         extra_participants=["/" + name.strip("/") for name in args.participant],
         overrides=parse_overrides(args.set), step=args.step, real_time_factor=args.real_time_factor,
