@@ -4,8 +4,10 @@ Run as ``python -m prosthesis_stack.composed PLAN.json [--no-intra-process]`` wh
 namespace and params-file of every node (written by :class:`prosthesis_stack.graph.Graph`).
 
 By default the nodes hand their messages to each other in memory (:mod:`prosthesis_base.ros.intra`, as rclcpp's
-intra-process communication); DDS still carries every topic to subscribers outside the process. With
-``--no-intra-process`` every message between them goes through DDS, as between processes.
+intra-process communication); DDS still carries every topic to subscribers outside the process. The recorder
+takes everything from DDS, ``/clock`` included: it writes the bytes DDS carries, and its bag times of unstamped
+messages (the step they arrive in) rely on them arriving in DDS order with the ticks. With
+``--no-intra-process`` every message between the nodes goes through DDS, as between processes.
 """
 
 from __future__ import annotations
@@ -25,12 +27,12 @@ NO_INTRA_PROCESS = "--no-intra-process"
 
 def build(plan: list[dict[str, str]], *, intra: bool = True) -> list[Node]:
     """One node per plan item: the registry's node class in its namespace with its params-file; with ``intra``,
-    made to deliver to the others in memory (:func:`~prosthesis_base.ros.intra.intra_process`)."""
+    each but the recorder made to deliver to the others in memory (:func:`~prosthesis_base.ros.intra.intra_process`)."""
     nodes: list[Node] = []
     for item in plan:
         args = ["--ros-args", "--params-file", item["params_file"]]
         node_class = registry.node_class(item["name"])
-        if intra:
+        if intra and registry.executable(item["name"]).role != "recorder":
             node_class = intra_process(node_class)
         nodes.append(node_class(namespace=item["namespace"], cli_args=args))
     return nodes

@@ -172,7 +172,7 @@ def test_a_destroyed_subscription_gets_nothing_more(pair: _Pair) -> None:
     pair.publish(range(3))
     pair.listener.destroy_subscription(pair.sub)
     pair.publish(range(3, 6))
-    pair.spin_until(lambda: False if pair.registry.queue else True)
+    pair.spin_until(lambda: not pair.registry.queue)
     assert not pair.received and pair.registry.local_subscription(pair.sub) is None
 
 
@@ -180,3 +180,162 @@ def test_keep_last_depth_bounds_what_waits_in_memory(pair: _Pair) -> None:
     pair.publish(range(15))  # depth 10, nobody spinning meanwhile: the oldest five are dropped, as DDS would
     assert pair.spin_until(lambda: len(pair.answers) == 10)
     assert [m.position[0] for m in pair.received] == [float(i) for i in range(5, 15)]
+
+
+# --- the composed graph ------------------------------------------------------------------------------------------
+
+SCENARIO_DURATION = 1.0
+STEP_NS = 1_000_000
+OBSERVER = "/stamp_observer"
+
+
+def stamped_step_topics(namespace: str = "/finger") -> dict[str, str]:
+    """Every stamped topic a finger node publishes once per lockstep step -> its message type."""
+    from prosthesis_stack import registry
+    from prosthesis_stack.bags.recording import is_stamped
+    from prosthesis_stack.bags.topics import resolve_name
+
+    return {resolve_name(t.name, namespace): t.msgtype for e in registry.with_role(*registry.FINGER_ROLES)
+            for t in e.publishes if t.per_step and is_stamped(t.msgtype)}
+
+
+class StampObserver:
+    """A subscriber in a context of its own (another DDS participant, as another process is) to every stamped step
+    topic: a lockstep participant, so the graph never outruns it, that notes each step whose inputs did not include
+    the message stamped at the step's start."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.node import Node
+
+        from prosthesis_base.ros.lockstep import Participant, StampedInput
+        from prosthesis_base.ros.runtime import make_executor
+        from prosthesis_stack.nodes.bag_ros import import_message_class
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(OBSERVER.strip("/"), context=self.context)
+        self.inputs = [StampedInput(self.node, import_message_class(msgtype), topic)
+                       for topic, msgtype in stamped_step_topics().items()]
+        self.steps = 0
+        self.missing: list[tuple[str, int]] = []
+        self.participant = Participant(self.node, step=self._step, publish_initial=lambda t_ns: None,
+                                       inputs=self.inputs)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        from prosthesis_base.ros.lockstep import stamp_to_ns
+
+        self.steps += 1
+        for inp in self.inputs:
+            msg = inp.at(t_from)
+            if msg is None or stamp_to_ns(msg.header.stamp) != t_from:
+                self.missing.append((inp.topic, t_from))
+
+    def close(self) -> None:
+        from rclpy.utilities import try_shutdown
+
+        self._stop.set()
+        self._thread.join()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        try_shutdown(context=self.context)
+
+
+def _record(folder: Path, *, intra: bool, watch: bool, observer: bool) -> tuple[Path, Any]:
+    from prosthesis_stack.bags.golden import record_scenario
+    from prosthesis_stack.graph import GraphSpec
+    from prosthesis_stack.reference import Scenario
+
+    scenario = Scenario(duration=SCENARIO_DURATION, commands=((0.05, 20.0), (0.6, 0.0)), name="intra_process")
+    bag = folder / "bag"
+    spec = GraphSpec(composed=True, intra_process=intra, record=str(bag), log_dir=str(folder / "logs"),
+                     extra_participants=[OBSERVER] if observer else [])
+    watcher = StampObserver() if observer else None
+    try:
+        run = record_scenario(spec, scenario, deadline=240.0, watch=watch)
+    finally:
+        if watcher is not None:
+            watcher.close()
+    return bag, (run, watcher)
+
+
+@pytest.fixture(scope="module")
+def composed_runs(module_ros_domain: int, tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Any]]:
+    """The same recorded grasp, composed: through DDS between the nodes (``dds``); in memory with the commander's
+    watcher and a reliable observer outside the process, so most topics also go to DDS (``intra``); in memory with
+    nothing outside but the commander (``memory``: DDS carries only /clock and motor/command, to the commander)."""
+    return {
+        "dds": _record(tmp_path_factory.mktemp("dds"), intra=False, watch=True, observer=False),
+        "intra": _record(tmp_path_factory.mktemp("intra"), intra=True, watch=True, observer=True),
+        "memory": _record(tmp_path_factory.mktemp("memory"), intra=True, watch=False, observer=False),
+    }
+
+
+PARAMETER_EVENTS = "/parameter_events"
+
+
+def _messages(bag: Path) -> dict[str, list[Any]]:
+    """Bag time and CDR bytes of every message, a repeat of the one before once (``grasp/target`` is not a step
+    topic of the recorder's: it keeps every start-up repeat of t_0, as many as came, in any run); for
+    /parameter_events which parameters of which node (its start-up events carry the wall clock, and the
+    recorder's ``output`` names the bag: they differ between any two runs)."""
+    from prosthesis_stack.bags.reader import open_bag
+
+    out: dict[str, list[Any]] = {}
+    with open_bag(bag) as reader:
+        for m in reader.raw_messages():
+            if m.topic == PARAMETER_EVENTS:
+                e: Any = reader.deserialize(m.data, m.msgtype)
+                names = [[p.name for p in group] for group in (e.new_parameters, e.changed_parameters,
+                                                               e.deleted_parameters)]
+                out.setdefault(m.topic, []).append((e.node, names))
+                continue
+            kept = out.setdefault(m.topic, [])
+            if not kept or kept[-1] != (m.timestamp_ns, m.data):
+                kept.append((m.timestamp_ns, m.data))
+    return out
+
+
+@pytest.mark.parametrize("name", ["intra", "memory"])
+def test_a_composed_run_with_intra_process_delivery_records_the_same_bag_bit_for_bit(
+        composed_runs: dict[str, tuple[Path, Any]], name: str) -> None:
+    expected, got = _messages(composed_runs["dds"][0]), _messages(composed_runs[name][0])
+    assert set(got) == set(expected), "the same topics recorded"
+    steps = round(SCENARIO_DURATION * 1e9 / STEP_NS)
+    assert len(expected["/finger/motor/joint_states"]) == steps + 1, "every step recorded, t_0 included"
+    for topic, messages in expected.items():
+        first = next((i for i, (a, b) in enumerate(zip(messages, got[topic], strict=False)) if a != b), None)
+        assert first is None and len(got[topic]) == len(messages), (
+            f"{topic}: {len(got[topic])} messages against {len(messages)}, first difference at index {first}")
+
+
+def test_a_composed_run_with_intra_process_delivery_shows_an_outside_watcher_the_same_values(
+        composed_runs: dict[str, tuple[Path, Any]]) -> None:
+    expected, got = composed_runs["dds"][1][0], composed_runs["intra"][1][0]
+    a, b = expected.commanders["/finger"].watch, got.commanders["/finger"].watch
+    assert b.states == a.states and "RELEASING" in a.states, "the same walk through the state machine"
+    for key, series in a.series.items():
+        sa, sb = dict(zip(series.t, series.values, strict=True)), dict(zip(b.series[key].t, b.series[key].values,
+                                                                           strict=True))
+        common = sorted(set(sa) & set(sb))
+        assert len(common) >= 0.8 * SCENARIO_DURATION * 1e9 / STEP_NS, "a best-effort watcher sees most steps"
+        assert all(sa[t] == sb[t] for t in common), f"{key}: the same values bit for bit"
+
+
+def test_a_subscriber_outside_the_composed_process_receives_every_stamped_topic_every_step(
+        composed_runs: dict[str, tuple[Path, Any]]) -> None:
+    observer = composed_runs["intra"][1][1]
+    steps = round(SCENARIO_DURATION * 1e9 / STEP_NS)
+    assert len(observer.inputs) >= 9, "every stamped step topic of the finger is observed"
+    assert observer.steps >= steps, "the observer stepped through the whole run"
+    assert not observer.missing, f"messages the outside subscriber never got: {observer.missing[:5]}"

@@ -7,8 +7,8 @@ message reaches a subscription *of the same process*:
 - a node class made with :func:`intra_process` creates its publishers and subscriptions through its process's
   :class:`IntraProcess` registry (one per rclpy context); ``prosthesis bringup --composed`` makes every node so;
 - ``publish`` copies the message (publishers fill their messages in place and reuse them) and hands the copy to
-  every local subscription of the topic with the same type and compatible QoS: no serialisation (a raw
-  subscription, the recorder's, gets the CDR bytes), no DDS round trip;
+  every local subscription of the topic with the same type and compatible QoS: no serialisation, no DDS round
+  trip;
 - the message also goes to DDS when, and only when, some subscription outside the registry is matched (another
   process, a node not made with :func:`intra_process`, ``ros2 topic echo``): ``get_subscription_count()``
   beyond the local ones. The local subscriptions then receive the DDS copy too and drop it: rclcpp recognises it
@@ -21,8 +21,10 @@ message reaches a subscription *of the same process*:
   Lockstep results do not depend on the order of deliveries across topics (stamped inputs, the change handshake:
   :mod:`prosthesis_base.ros.lockstep`), and per subscription the order is the publish order, as DDS keeps it.
 
-Latched (TRANSIENT_LOCAL) publishers and subscriptions stay on DDS alone: a late joiner needs the DDS history. KEEP_LAST
-depth bounds what waits in memory for one subscription (the oldest is dropped, as a DDS reader history does).
+Stay on DDS alone: latched (TRANSIENT_LOCAL) publishers and subscriptions (a late joiner needs the DDS history), and
+raw subscriptions (the recorder's): a bag must hold the bytes DDS carries, and rclpy's ``serialize_message`` leaves
+the CDR alignment padding uninitialised where DDS writes zeros. KEEP_LAST depth bounds what waits in memory for one
+subscription (the oldest is dropped, as a DDS reader history does).
 """
 
 from __future__ import annotations
@@ -39,7 +41,6 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 from rosidl_parser import definition
@@ -83,9 +84,10 @@ def _cloner_of(cls: type) -> Callable[[Any], Any]:
         value = f"m.{slot}"
         lines.append(f"    c.{slot} = {_copy_of(value, types[i], env, i) if i < len(types) else value}")
     lines.append("    return c")
-    exec("\n".join(lines), env)  # noqa: S102 - generated from the message class's own slot list, nothing else
-    cloner = _cloners[cls] = env["clone"]
-    return cloner
+    exec("\n".join(lines), env)  # source made above from the class's own slot names and types, nothing else
+    made: Callable[[Any], Any] = env["clone"]
+    _cloners[cls] = made
+    return made
 
 
 def _copy_of(value: str, slot_type: Any, env: dict[str, Any], index: int) -> str:
@@ -113,7 +115,7 @@ def _message_class(slot_type: definition.NamespacedType) -> type:
 
 
 def _volatile(qos: QoSProfile) -> bool:
-    return qos.durability != DurabilityPolicy.TRANSIENT_LOCAL
+    return bool(qos.durability != DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _takes_message_only(callback: Callable[..., Any]) -> bool:
@@ -129,10 +131,9 @@ class LocalSubscription:
     """A subscription of this process: its inbox of messages handed over in memory, and the DDS copies of them it
     must drop."""
 
-    def __init__(self, callback: Callable[[Any], None], msg_type: Any, qos: QoSProfile, raw: bool) -> None:
+    def __init__(self, callback: Callable[[Any], None], msg_type: Any, qos: QoSProfile) -> None:
         self.callback = callback
         self.msg_type = msg_type
-        self.raw = raw
         self.reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         keep = None if qos.history == HistoryPolicy.KEEP_ALL or qos.depth <= 0 else qos.depth
         self.inbox: deque[Any] = deque(maxlen=keep)
@@ -174,16 +175,10 @@ class IntraPublisher(Publisher):
                 super().publish(msg)
             return
         copy = clone(msg)
-        serialized: bytes | None = None
         for sub in local:
-            item = copy
-            if sub.raw:
-                if serialized is None:
-                    serialized = serialize_message(copy)
-                item = serialized
             if to_dds:
-                sub.echoes.append(item)
-            registry.post(sub, item)
+                sub.echoes.append(copy)
+            registry.post(sub, copy)
         if to_dds:
             super().publish(msg)
 
@@ -245,7 +240,7 @@ class IntraProcess:
         self._pair(topic)
 
     def remove_publisher(self, publisher: IntraPublisher) -> None:
-        for topic, publishers in self.publishers.items():
+        for publishers in self.publishers.values():
             if publisher in publishers:
                 publishers.remove(publisher)
                 publisher.local = []
@@ -336,9 +331,9 @@ class IntraProcessNode(Node):
     def create_subscription(self, msg_type: Any, topic: str, callback: Callable[..., None],
                             qos_profile: QoSProfile | int, **kwargs: Any) -> Subscription:
         qos = _as_qos(qos_profile)
-        if not _volatile(qos) or not _takes_message_only(callback):
+        if not _volatile(qos) or kwargs.get("raw", False) or not _takes_message_only(callback):
             return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
-        local = LocalSubscription(callback, msg_type, qos, bool(kwargs.get("raw", False)))
+        local = LocalSubscription(callback, msg_type, qos)
         subscription = super().create_subscription(msg_type, topic, local.from_dds, qos_profile, **kwargs)
         IntraProcess.of(self.context).add_subscription(self, subscription, local)
         return subscription

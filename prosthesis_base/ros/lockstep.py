@@ -57,6 +57,7 @@ from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
 
 from prosthesis_base.ros.guard import guarded
+from prosthesis_base.ros.intra import IntraProcessNode
 
 NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
@@ -340,9 +341,11 @@ class _ClockFanout:
     """``/clock`` taken once per process (per rclpy context): one subscription, hosted by the first lockstep
     participant's node, hands every tick to each participant of the context in the order they joined, and each
     feeds its node's ``use_sim_time`` clock (whose own ``/clock`` subscription it removes). Composed, a tick is one
-    delivery instead of two per node; values are unchanged (a step reads only stamped inputs)."""
+    delivery instead of two per node; values are unchanged (a step reads only stamped inputs). Nodes that take
+    their messages in memory (:mod:`prosthesis_base.ros.intra`) and nodes that take them from DDS have a fanout
+    each: a tick must reach a node the way its other messages do, or it could overtake them."""
 
-    _by_context: ClassVar[dict[int, _ClockFanout]] = {}
+    _by_context: ClassVar[dict[tuple[int, bool], _ClockFanout]] = {}
 
     def __init__(self, host: Node) -> None:
         self.host = host
@@ -352,7 +355,7 @@ class _ClockFanout:
     @classmethod
     def join(cls, participant: Participant) -> None:
         node = participant.node
-        key = id(node.context)
+        key = (id(node.context), isinstance(node, IntraProcessNode))
         for old in [k for k, f in cls._by_context.items() if not f.host.context.ok()]:
             del cls._by_context[old]
         fanout = cls._by_context.get(key)

@@ -44,6 +44,8 @@ SPIN_SLICE_S = 0.1
 """Longest time a stop request waits for the spin loop to notice it."""
 DRAIN_S = 0.5
 """After a stop, how long nodes with messages still in flight (``in_flight()``) are spun for them."""
+QUIET_S = 0.02
+"""After a stop and once nothing is in flight, an executor idle this long [s] has delivered everything queued."""
 STOP_WITH_PARENT = "PROSTHESIS_STOP_WITH_PARENT"
 """Environment variable: the process id of the launcher; a process started with it stops (as on SIGTERM) when that
 process dies. The launch files set it to the ``ros2 launch`` process: launch exits on SIGTERM without stopping its
@@ -148,11 +150,21 @@ def spin(executor: rclpy.executors.Executor, stop: threading.Event | None = None
 
 
 def drain(executor: rclpy.executors.Executor, nodes: Sequence[Node], timeout_s: float = DRAIN_S) -> None:
-    """Spin a little longer for nodes that expect messages already sent (``in_flight()``: the recorder)."""
+    """Spin a little longer for nodes that expect messages already sent (``in_flight()``: the recorder): while one
+    says so, then until the executor has had nothing to do for :data:`QUIET_S` (what no ``in_flight()`` waits
+    for, such as the unstamped messages of the last step, may still be queued behind it); at most ``timeout_s``."""
     waiting = [n for n in nodes if callable(getattr(n, "in_flight", None))]
+    if not waiting:
+        return
     deadline = time.monotonic() + timeout_s
-    while executor.context.ok() and time.monotonic() < deadline and any(n.in_flight() for n in waiting):  # type: ignore[attr-defined]
-        executor.spin_once(timeout_sec=0.02)
+    while executor.context.ok() and time.monotonic() < deadline:
+        if any(n.in_flight() for n in waiting):  # type: ignore[attr-defined]
+            executor.spin_once(timeout_sec=0.02)
+            continue
+        started = time.monotonic()
+        executor.spin_once(timeout_sec=QUIET_S)
+        if time.monotonic() - started >= QUIET_S:  # it waited the whole slice: nothing left to do
+            return
 
 
 def run_nodes(

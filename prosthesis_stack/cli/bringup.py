@@ -103,7 +103,8 @@ def spec_from_args(args: argparse.Namespace) -> GraphSpec:
     if args.fingers < 1:
         raise ConfigError(f"--fingers {args.fingers}: must be at least 1")
     spec = GraphSpec(
-        mode=args.mode, composed=args.composed, intra_process=not args.no_intra_process, namespace=args.namespace, fingers=args.fingers,
+        mode=args.mode, composed=args.composed, intra_process=not args.no_intra_process, namespace=args.namespace,
+        fingers=args.fingers,
         controller=not args.no_controller, params_files=list(args.params_file),
         extra_participants=["/" + name.strip("/") for name in args.participant],
         overrides=parse_overrides(args.set), step=args.step, real_time_factor=args.real_time_factor,
