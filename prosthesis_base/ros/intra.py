@@ -365,7 +365,7 @@ _intra_classes: dict[type, type] = {}
 def intra_process(node_class: type[NodeT]) -> type[NodeT]:
     """``node_class`` whose publishers and subscriptions hand messages over in memory to the other nodes of the
     process made so (module docstring); everything else about it is unchanged (its name, parameters, topics)."""
-    if issubclass(node_class, IntraProcessNode):
+    if issubclass(node_class, IntraProcessNode) or not issubclass(node_class, Node):
         return node_class
     made = _intra_classes.get(node_class)
     if made is None:
