@@ -50,7 +50,7 @@ from prosthesis_base.ros.guard import guarded
 WAKE_PERIOD_S = 1e-6
 """The one-shot wake-up timer's period: it fires as soon as the executor gets to it."""
 ECHOES_KEPT = 64
-"""DDS copies a local subscription waits for at most (older ones were dropped by a full DDS reader history)."""
+"""DDS copies a local subscription waits for at least (beyond its depth they were dropped by its DDS history)."""
 
 NodeT = TypeVar("NodeT", bound=Node)
 
@@ -137,7 +137,8 @@ class LocalSubscription:
         self.reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         keep = None if qos.history == HistoryPolicy.KEEP_ALL or qos.depth <= 0 else qos.depth
         self.inbox: deque[Any] = deque(maxlen=keep)
-        self.echoes: deque[Any] = deque(maxlen=ECHOES_KEPT)
+        # never fewer than the DDS reader history can hold: a DDS copy must not outlive the entry that drops it
+        self.echoes: deque[Any] = deque(maxlen=None if keep is None else max(keep, ECHOES_KEPT))
         self.active = True
         self.topic = ""
         self.received_in_memory = 0

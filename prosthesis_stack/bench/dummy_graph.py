@@ -105,15 +105,17 @@ class DummyNode(Node):
 
 
 def _build(plan: list[dict[str, str]]) -> list[Node]:
+    """The composed dummy graph, delivering in memory as :mod:`prosthesis_stack.composed` does by default."""
+    from prosthesis_base.ros.intra import intra_process
     from prosthesis_stack.nodes.sim_clock import SimClock
 
     nodes: list[Node] = []
     for item in plan:
         args = ["--ros-args", "--params-file", item["params_file"]] if item.get("params_file") else None
         if item["name"] == "sim_clock":
-            nodes.append(SimClock(namespace=item["namespace"], cli_args=args))
+            nodes.append(intra_process(SimClock)(namespace=item["namespace"], cli_args=args))
         else:
-            nodes.append(DummyNode(item["name"], namespace=item["namespace"], cli_args=args))
+            nodes.append(intra_process(DummyNode)(item["name"], namespace=item["namespace"], cli_args=args))
     return nodes
 
 
