@@ -18,6 +18,17 @@ from prosthesis_base.ros.intra import IntraProcess, clone, intra_process
 pytestmark = pytest.mark.graph
 
 
+def test_it_is_the_default_composed_and_the_bring_up_flag_turns_it_off() -> None:
+    import argparse
+
+    from prosthesis_stack.cli.bringup import add_arguments, spec_from_args
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    assert spec_from_args(parser.parse_args(["--composed"])).intra_process
+    assert not spec_from_args(parser.parse_args(["--composed", "--no-intra-process"])).intra_process
+
+
 # --- copies -----------------------------------------------------------------------------------------------------
 
 
