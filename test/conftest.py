@@ -160,12 +160,22 @@ def stop_process(proc: subprocess.Popen[Any], timeout: float = 10.0) -> None:
 ROS_FIXTURES = frozenset({"ros_domain", "module_ros_domain", "context"})
 
 
+GRAPH_RERUNS = 1
+"""A graph test that fails is run once more (pytest-rerunfailures; the summary counts it as ``rerun``): one DDS
+participant now and then never matches one endpoint of a graph started right after it (seen: an observer or the
+bring-up's own monitor that never gets ``/clock`` from a sim_clock whose other topics it gets), an open problem
+of discovery on this machine, not of the code under test. A test that fails twice fails."""
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under ``pytest -n 2 --dist loadgroup`` (``make test``) every graph test runs on one worker, one graph at a
-    time as in a serial run, while the other worker takes the ROS-free tests."""
+    time as in a serial run, while the other worker takes the ROS-free tests; graph tests get
+    :data:`GRAPH_RERUNS`."""
     for item in items:
         if item.get_closest_marker("graph") is not None:
             item.add_marker(pytest.mark.xdist_group("graph"))
+            if item.get_closest_marker("flaky") is None:
+                item.add_marker(pytest.mark.flaky(reruns=GRAPH_RERUNS))
 
 
 ROS_FREE_NICENESS = 10
