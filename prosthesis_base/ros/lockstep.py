@@ -3,7 +3,10 @@
 Protocol (a Jacobi co-simulation at a fixed macro step):
 
 1. ``sim_clock`` publishes ``/clock`` = t_k and waits for ``/lockstep/done`` (sensor_msgs/TimeReference,
-   ``header.stamp`` = t_k, ``source`` = node FQN) from every participant.
+   ``header.stamp`` = t_k, ``source`` = node FQN) from every participant. ``time_ref`` = t_k, or later: the
+   participant has nothing to do before that time (a scripted user between its commands, a slower controller),
+   so the clock steps on without it and waits for it again at the first tick at or after ``time_ref``
+   (:data:`NEVER_NS`: not again). Such a participant then steps over all the ticks in between at once.
 2. A participant steps from t_{k-1} to t_k only once every *stamped* input it needs has arrived with the stamp
    t_{k-1} (inputs are buffered by header stamp, so a neighbour that already published t_k cannot overwrite
    the value this step must use). It publishes its outputs stamped t_k, then ``done``.
@@ -65,6 +68,8 @@ ACK_TOPIC = "/lockstep/ack"
 FINISHED_TOPIC = "/lockstep/finished"  # sim_clock, once, when every participant finished the step at end_time
 EXITED_TOPIC = "/lockstep/exited"  # a supervisor: std_msgs/String, FQN of a participant whose process exited
 LOST_TOPIC = "/lockstep/lost"  # sim_clock, latched: std_msgs/String, comma-separated FQNs it no longer waits for
+NEVER_NS = (2**31 - 1) * 1_000_000_000
+"""``time_ref`` of a ``done`` whose participant needs no further step (the largest time a stamp holds)."""
 PRODUCER_CHECK_AFTER = 0.05  # [s] wall time a step waits before it asks whether a missing input's producer is gone
 
 # CONTRACT.md: state topics RELIABLE, KEEP_LAST, depth 10; commands subscribed RELIABLE depth 10.
@@ -398,7 +403,9 @@ class Participant:
     ``publish_initial(t0_ns)`` publishes the node's initial outputs stamped t_0; the node acknowledges t_0 once its
     inputs have arrived and ``ready()`` holds (e.g. a publisher has matched all the subscribers it must reach).
     The step function reads its inputs with ``StampedInput.at(t_from_ns)`` (lockstep) and publishes outputs
-    stamped ``t_to_ns``.
+    stamped ``t_to_ns``. ``resume_at(t_ns)``, given, says after each finished step (t_0 included) the earliest
+    simulation time the node must step again; ``sim_clock`` does not wait for it on the ticks before (module
+    docstring, 1.), and it then steps from its last tick to the newest at once.
     """
 
     def __init__(
@@ -414,8 +421,11 @@ class Participant:
         input_timeout: float = 0.0,
         stale_after: float = 1.0,
         ready: Callable[[], bool] = lambda: True,
+        resume_at: Callable[[int], int] | None = None,
     ) -> None:
         self.node = node
+        self._resume_at = resume_at
+        self.resume_ns = 0  # lockstep: no step before the first tick at or after this time (``resume_at``)
         self.mode = mode
         self._step = step
         self._publish_initial = publish_initial
@@ -543,7 +553,9 @@ class Participant:
     def _take_tick(self) -> None:
         """Step to the newest tick once the step under way is done. In lockstep a tick never comes during a step,
         except to a participant catching up after it rejoined (it then steps to the newest tick at once)."""
-        if self._latest_tick > (self.t_prev or 0) and self.pending is None and self._finishing is None:
+        latest = self._latest_tick
+        due = latest > (self.t_prev or 0) and latest >= self.resume_ns
+        if due and self.pending is None and self._finishing is None:
             if not self._started:
                 self._started = True
                 for inp in self.inputs:  # who publishes what, while everyone is there (see _producers)
@@ -641,8 +653,9 @@ class Participant:
 
     def _send_done(self, t_ns: int) -> None:
         msg = self._done_msg  # filled in place: publish serializes at once
+        self.resume_ns = self._resume_at(t_ns) if self._resume_at is not None else 0
         set_stamp(msg.header.stamp, t_ns)
-        set_stamp(msg.time_ref, t_ns)
+        set_stamp(msg.time_ref, max(t_ns, self.resume_ns))
         self._done_pub.publish(msg)
 
     # --- realtime

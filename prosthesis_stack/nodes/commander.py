@@ -3,8 +3,11 @@ watches the contract topics (what the demo, the graph tests and ``regress`` use)
 
 In lockstep it is a participant: it publishes a command in the step whose end time reaches the command's time,
 through the change handshake (:class:`~prosthesis_base.ros.lockstep.EventPublisher`), so the controller applies
-it in the following step exactly as :func:`prosthesis_stack.reference.simulate` does. The watcher subscribes
-best-effort, as an external user's tool would.
+it in the following step exactly as :func:`prosthesis_stack.reference.simulate` does. Without a watcher it
+steps only at its commands: its ``done`` names the time of the next one (``time_ref``), so ``sim_clock`` does
+not wait for it in between and its process is off the path of every other step. The watcher subscribes
+best-effort, as an external user's tool would; a commander that watches answers every step, so the graph never
+runs ahead of what it has taken in.
 """
 
 from __future__ import annotations
@@ -19,7 +22,14 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
-from prosthesis_base.ros.lockstep import NS_PER_S, EventPublisher, Participant, StampedInput, stamp_to_ns
+from prosthesis_base.ros.lockstep import (
+    NEVER_NS,
+    NS_PER_S,
+    EventPublisher,
+    Participant,
+    StampedInput,
+    stamp_to_ns,
+)
 
 WATCH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
@@ -99,14 +109,20 @@ class Commander(Node):
         self.controller_progress = StampedInput(self, JointState, f"{ns}/motor/command", required=False)
         self.command = EventPublisher(self, Float64, f"{ns}/grasp/command", consumer_progress=self.controller_progress)
         self.watch = Watcher(self, ns) if watch else None
-        self.now_ns = 0
+        self._stepped_ns = 0
         self.start_ns: int | None = None
         # in lockstep the run starts only once grasp/command reaches all its listeners (a recorder too) and the
         # watcher hears every topic it watches
         self.listeners = listeners
         self.participant = Participant(self, step=self._step, publish_initial=self._on_start,
                                        inputs=[self.controller_progress], events=[self.command], mode=mode,
-                                       ready=self._ready)
+                                       ready=self._ready, resume_at=None if watch else self._next_command)
+
+    def _next_command(self, t_ns: int) -> int:
+        """Lockstep: the simulation time of the next command (it is sent in the step that reaches it)."""
+        if not self.pending or self.start_ns is None:
+            return NEVER_NS if self.start_ns is not None else t_ns
+        return self.start_ns + self.pending[0][0]
 
     def _ready(self) -> bool:
         return self._watcher_hears() and self.command.publisher.get_subscription_count() >= self.listeners
@@ -130,7 +146,7 @@ class Commander(Node):
             if not self._controller_listening():
                 return
             self.start_ns = t_to
-        self.now_ns = t_to
+        self._stepped_ns = t_to
         start = self.start_ns
         while self.pending and self.pending[0][0] <= t_to - start:
             _, force = self.pending.pop(0)
@@ -140,6 +156,13 @@ class Commander(Node):
             else:
                 self.command.publish_now(msg)
             self.sent.append(((t_to - start) / NS_PER_S, force))
+
+    @property
+    def now_ns(self) -> int:
+        """The simulation time reached: in lockstep the newest ``/clock`` tick (the graph steps on between the
+        commands of a commander that does not watch), in realtime the time of its last step."""
+        tick = self.participant.tick if self.participant.mode == "lockstep" else None
+        return max(self._stepped_ns, tick or 0)
 
     @property
     def elapsed(self) -> float:

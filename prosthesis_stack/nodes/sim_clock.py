@@ -1,7 +1,10 @@
 """``sim_clock``: publishes ``/clock`` in fixed macro steps and keeps the participants in lockstep.
 
 It advances to t_{k+1} once every live participant has reported ``/lockstep/done`` for t_k (see
-:mod:`prosthesis_base.ros.lockstep`). Dead is not slow: a participant is waited for however long it takes, unless
+:mod:`prosthesis_base.ros.lockstep`); one whose ``done`` says it has nothing to do until a later time
+(``time_ref``) is waited for again at the first tick at or after it.
+
+Dead is not slow: a participant is waited for however long it takes, unless
 it is known to be gone, within a second of wall time:
 
 - a supervisor that started its process says so on ``/lockstep/exited`` (std_msgs/String, the participant's FQN;
@@ -71,6 +74,7 @@ class SimClock(Node):
         self.waiting = set(self.expected)
         self.lost: set[str] = set()
         self._dropped_at: dict[str, int] = {}  # the clock's time when each lost participant was dropped
+        self._resume_at: dict[str, int] = {}  # participants with nothing to do before a later tick (time_ref)
         self.seen: set[str] = set()  # participants seen in the DDS graph: leaving it is dying
         self._graph_checked = 0.0
         self.started = not self.expected
@@ -111,6 +115,7 @@ class SimClock(Node):
             self._publish_lost()
             self.diagnostics.publish()  # a monitor learns at once, not at the next periodic report
         if t == self.t_ns and source in self.waiting:
+            self._resume_at[source] = stamp_to_ns(msg.time_ref)
             self.waiting.discard(source)
             if not self.waiting:
                 self._advance()
@@ -133,7 +138,7 @@ class SimClock(Node):
         self._held = False
         self.t_ns += self.step_ns
         self.steps += 1
-        self.waiting = self.expected - self.lost
+        self.waiting = {p for p in self.expected - self.lost if self._resume_at.get(p, 0) <= self.t_ns}
         self._publish()
         if not self.waiting:
             self._held = True
