@@ -172,6 +172,8 @@ def test_brake_node_follows_the_brake_core(context: Context) -> None:
     assert wait_for(lambda: any("step_rate_hz" in r for r in reports), 10.0, h.spin), (
         "REP 107 diagnostics carry the node's step count and rate")
     assert any(r.get("steps") == "60" for r in reports), "60 lockstep steps were taken"
+    step_us = [float(r["step_us"]) for r in reports if r.get("steps") == "60"]
+    assert step_us and all(0.0 < us < 1e6 for us in step_us), f"the mean wall time of a step [us]: {step_us}"
 
 
 def test_force_sensor_node_follows_the_sensor_core(context: Context) -> None:

@@ -34,7 +34,7 @@ class Diagnostics:
         self._node = node
         self._report = report
         self._stamp = stamp if stamp is not None else lambda: node.get_clock().now().nanoseconds
-        self._last = (time.monotonic(), 0)
+        self._last = (time.monotonic(), 0, 0)  # wall time, steps, step time [ns] at the last report
         self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._name = name or node.get_fully_qualified_name().lstrip("/")
         node.create_timer(period_s, guarded(node, self.publish), clock=steady_clock())
@@ -43,10 +43,11 @@ class Diagnostics:
         participant = getattr(self._node, "participant", None)
         if participant is None:
             return {}
-        now, steps = time.monotonic(), participant.steps
-        then, before = self._last
-        self._last = (now, steps)
+        now, steps, spent = time.monotonic(), participant.steps, participant.step_time_ns
+        then, before, spent_before = self._last
+        self._last = (now, steps, spent)
         rates: dict[str, object] = {"steps": steps, "step_rate_hz": round((steps - before) / max(now - then, 1e-9), 1),
+                                    "step_us": round((spent - spent_before) / max(steps - before, 1) / 1e3, 1),
                                     "stale_steps": participant.stale_steps}
         if participant.mode != "lockstep":
             rates.update(late_steps=participant.late_steps, skipped_periods=participant.skipped_periods)

@@ -445,6 +445,7 @@ class Participant:
         self._started = False
         self._finishing: int | None = None
         self.steps = 0
+        self.step_time_ns = 0  # wall time spent in ``step`` so far (its mean per step goes to /diagnostics)
         self.stale_steps = 0
         self.period_ns = round(NS_PER_S / rate_hz)
         self.late_steps = 0  # realtime: steps that started more than one period behind their schedule
@@ -590,8 +591,7 @@ class Participant:
                     return
         t_from, t_to = self.t_prev, self.pending
         self.current_from = t_from
-        self._step(t_from, t_to)
-        self.steps += 1
+        self._timed_step(t_from, t_to)
         self.t_prev, self.pending = t_to, None
         self._finishing = t_to
         self._try_finish()
@@ -667,9 +667,14 @@ class Participant:
             return
         self._count_lateness(now - self.t_prev)
         self.current_from = self.t_prev
-        self._step(self.t_prev, now)
-        self.steps += 1
+        self._timed_step(self.t_prev, now)
         self.t_prev = now
+
+    def _timed_step(self, t_from: int, t_to: int) -> None:
+        started = time.perf_counter_ns()
+        self._step(t_from, t_to)
+        self.step_time_ns += time.perf_counter_ns() - started
+        self.steps += 1
 
     def _count_lateness(self, interval_ns: int) -> None:
         """Realtime: a step more than one period behind (interval > 2 periods) is late; every whole period it

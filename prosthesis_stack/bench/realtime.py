@@ -139,12 +139,15 @@ def controller_run(quick: bool, section: Section) -> None:
     span = (samples[-1][1] - samples[0][1]) / 1e9
     section.put(key, late / len(intervals))
     counts = probe.diagnostics.get(f"{ns.strip('/')}/stepper_driver", {})
+    step_us = {name.rsplit("/", 1)[-1]: values.get("step_us", "?") for name, values in sorted(probe.diagnostics.items())
+               if name.startswith(ns.strip("/"))}
     section.details.append(
         f"realtime composed plant + controller process: {len(intervals)} plant steps over {span:.2f} s = "
         f"{len(intervals) / span:.0f} Hz (target 1000); late (> 1 ms behind) {late} = {late / len(intervals):.2%}; "
         f"interval p50 {percentile(intervals, 0.5) / 1e3:.0f} us, p99 {percentile(intervals, 0.99) / 1e3:.0f} us; "
         f"stepper_driver's /diagnostics: late_steps {counts.get('late_steps', '?')}, skipped_periods "
-        f"{counts.get('skipped_periods', '?')} of {counts.get('steps', '?')} steps")
+        f"{counts.get('skipped_periods', '?')} of {counts.get('steps', '?')} steps; mean wall time of a step [us] "
+        f"(their /diagnostics step_us): {', '.join(f'{k} {v}' for k, v in step_us.items())}")
 
 
 def jitter_run(quick: bool, section: Section) -> None:
