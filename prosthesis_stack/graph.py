@@ -27,6 +27,7 @@ import yaml
 
 from prosthesis_base import config
 from prosthesis_base.errors import ConfigError
+from prosthesis_base.ros.discovery import use_graph_profile
 from prosthesis_stack import registry
 from prosthesis_stack.node_params import check_shared, split_params
 
@@ -38,19 +39,6 @@ DEFAULT_FILES = registry.default_files()
 #: sim_clock's start-up patience when part of the graph runs on other hosts [s] (ClockParams' upper bound)
 SPLIT_STARTUP_TIMEOUT = 3600.0
 
-
-# The graph's processes announce a DDS participant lease of an hour (Fast DDS, the Jazzy default RMW, would drop a
-# participant silent for 20 s): a stopped or starved process is slow, not dead, and when it runs again the others
-# still hold its endpoints and the messages in flight. Death is the supervisor's to tell (or a clean exit's).
-# A user's own profile file (either variable set) wins.
-FASTDDS_PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
-FASTDDS_PROFILE = """<?xml version="1.0" encoding="UTF-8"?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <participant profile_name="prosthesis_graph" is_default_profile="true">
-    <rtps><builtin><discovery_config><leaseDuration><sec>3600</sec></leaseDuration></discovery_config></builtin></rtps>
-  </participant>
-</profiles>
-"""
 
 
 @dataclass
@@ -243,10 +231,7 @@ class Graph:
         self.env = dict(os.environ)
         self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env.setdefault("PYTHONUNBUFFERED", "1")
-        if not any(name in self.env for name in FASTDDS_PROFILE_VARIABLES):
-            profile = self.folder / "fastdds_profile.xml"
-            profile.write_text(FASTDDS_PROFILE)
-            self.env.update(dict.fromkeys(FASTDDS_PROFILE_VARIABLES, str(profile)))
+        use_graph_profile(self.env)
 
     def __enter__(self) -> Graph:
         self.start()

@@ -17,8 +17,9 @@ from rclpy.node import Node
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import TimeReference
 
+from prosthesis_base.ros.discovery import default_discovery
 from prosthesis_base.ros.lockstep import FINISHED_TOPIC, LATCHED_QOS
-from prosthesis_base.ros.runtime import default_to_loopback, make_executor
+from prosthesis_base.ros.runtime import make_executor
 from prosthesis_stack.graph import Graph, GraphSpec
 from prosthesis_stack.nodes.commander import Commander
 from prosthesis_stack.reference import Scenario
@@ -66,7 +67,7 @@ def run_scenario(
     ``during(graph, commanders)`` is called between executor spins (fault injection). Raises GraphError if a
     process exits early or ``deadline`` (wall seconds) passes.
     """
-    default_to_loopback()
+    default_discovery()
     names = [f"{COMMANDER}_{i}" for i in range(spec.fingers)] if spec.fingers > 1 else [COMMANDER]
     spec = replace(spec, extra_participants=[*spec.extra_participants, *names], end_time=scenario.duration)
     context = Context()

@@ -19,8 +19,10 @@ from typing import Any
 import pytest
 
 from prosthesis_base import domains
+from prosthesis_base.ros.discovery import use_stack_profile
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # nothing a test starts leaves this machine
+use_stack_profile()  # the tests' own participants (probes, commanders) announce as the stack's processes do
 # Every process a test starts inherits this mark (through bring-ups and launch files too), so whatever outlives its
 # test can be found and stopped, orphans included.
 SESSION_MARK = "PROSTHESIS_TEST_SESSION"
@@ -161,10 +163,12 @@ ROS_FIXTURES = frozenset({"ros_domain", "module_ros_domain", "context"})
 
 
 GRAPH_RERUNS = 1
-"""A graph test that fails is run once more (pytest-rerunfailures; the summary counts it as ``rerun``): one DDS
-participant now and then never matches one endpoint of a graph started right after it (seen: an observer or the
-bring-up's own monitor that never gets ``/clock`` from a sim_clock whose other topics it gets), an open problem
-of discovery on this machine, not of the code under test. A test that fails twice fails."""
+"""A graph test that fails is run once more (pytest-rerunfailures; the summary counts it as ``rerun``), and one
+that fails twice fails. Introduced for a participant that now and then never heard a graph started right after
+it (an observer, the bring-up's own monitor, without a single ``/clock`` tick): the cause, Fast DDS's 3 s
+announcement period, is fixed by the stack's profile (``prosthesis_base/ros/discovery.py``,
+``test_discovery.py``, which is never rerun). Kept for a machine loaded far beyond the suite's own two
+workers; every rerun is counted in the summary."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -37,6 +37,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 
 from prosthesis_base.errors import ConfigError, ParameterError
+from prosthesis_base.ros.discovery import default_discovery
 from prosthesis_base.ros.guard import failed
 
 EXIT_BAD_CONFIG = 2
@@ -53,11 +54,6 @@ children (upstream behaviour, it warns of orphans), which would leave a lockstep
 stop it."""
 
 _stop = threading.Event()
-
-
-def default_to_loopback() -> None:
-    """A simulator should not join whatever ROS graph is on the LAN unless the user asks for it."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def make_executor(context: Context | None = None, kind: str = "events") -> rclpy.executors.Executor:
@@ -120,8 +116,9 @@ def stop_with_parent(parent_pid: int) -> None:
 
 
 def init(argv: Sequence[str] | None = None, context: Context | None = None) -> None:
-    """``rclpy.init`` without rclpy's signal handlers, the stop handlers installed, discovery on loopback."""
-    default_to_loopback()
+    """``rclpy.init`` without rclpy's signal handlers, the stop handlers installed, discovery on loopback with the
+    stack's Fast DDS profile (:mod:`prosthesis_base.ros.discovery`)."""
+    default_discovery()
     _stop.clear()
     install_stop_handlers()
     parent = os.environ.get(STOP_WITH_PARENT, "")

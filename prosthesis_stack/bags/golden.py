@@ -295,11 +295,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="NODE.PARAM=VALUE",
                         help="parameter override for the graph, stored in the bag for regress (repeatable)")
     args = parser.parse_args(argv)
-    from prosthesis_base.ros.runtime import default_to_loopback
+    from prosthesis_base.ros.discovery import default_discovery
     from prosthesis_stack.graph_run import GraphError
     from prosthesis_stack.overrides import parse_overrides
 
-    default_to_loopback()
+    default_discovery()
     Path(args.outdir).mkdir(parents=True, exist_ok=True)
     command = " ".join(["python -m prosthesis_stack.bags.golden", *(argv if argv is not None else sys.argv[1:])])
     try:

@@ -180,10 +180,13 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
     deadline = time.monotonic() + duration if spec.mode == "realtime" and duration > 0 else None
     reached: float | None = None  # when /clock reached the duration
     while supervisor.poll():
+        # sim_clock's latched word that every participant (a recorder on any host) finished the last step: it comes
+        # even when the /clock ticks themselves did not (a participant that started first can be matched late)
+        if spec.mode == "lockstep" and duration > 0 and monitor.finished:
+            return
         if spec.mode == "lockstep" and duration > 0 and monitor.now >= duration - 1e-9:
             reached = time.monotonic() if reached is None else reached
-            # every participant (a recorder on any host) finished the last step, or it will not any more
-            if monitor.finished or time.monotonic() - reached > END_PATIENCE:
+            if time.monotonic() - reached > END_PATIENCE:  # some participant will not finish it any more
                 return
         if deadline is not None and time.monotonic() >= deadline:
             return

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 from collections.abc import Sequence
+
+from prosthesis_base.ros.discovery import default_discovery
 
 # subcommand -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -42,11 +43,6 @@ DESIGN_STUDIES: dict[str, tuple[str, str]] = {
     "energy": ("prosthesis_stack.design.energy", "energy and copper heat: holding on the brake vs on motor current"),
     "sensor": ("prosthesis_stack.design.sensor", "forces the finger produces against the 1-150 N sensor claim"),
 }
-
-
-def _default_to_loopback() -> None:
-    """Keep DDS discovery on this machine unless the user asked otherwise (secure default)."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
 def _selected(argv: Sequence[str]) -> tuple[str | None, str | None]:
@@ -86,7 +82,7 @@ def _add_module_arguments(parser: argparse.ArgumentParser, module: str) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``prosthesis`` console script: parse, import the subcommand's module, run it."""
-    _default_to_loopback()
+    default_discovery()  # on this machine unless the user asked otherwise; the stack's Fast DDS profile
     words = list(sys.argv[1:] if argv is None else argv)
     args = build_parser(words).parse_args(words)
     if args.command == "design":  # plant-only studies cannot know the system's presets: hand them over

@@ -12,8 +12,9 @@ from rclpy.context import Context
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import TimeReference
 
+from prosthesis_base.ros.discovery import default_discovery
 from prosthesis_base.ros.lockstep import FINISHED_TOPIC, LATCHED_QOS
-from prosthesis_base.ros.runtime import default_to_loopback, make_executor
+from prosthesis_base.ros.runtime import make_executor
 from prosthesis_stack import registry
 from prosthesis_stack.graph import Graph, GraphSpec
 from prosthesis_stack.graph_run import GraphError
@@ -72,7 +73,7 @@ def run_replay(spec: GraphSpec, plan: ReplayPlan, *, drop: Sequence[str] = (), d
     """Run ``spec`` (its nodes minus ``drop``) with the replayer playing ``plan`` until every participant finished
     the step to ``plan.end_ns`` (plus :data:`MARGIN_STEPS`). Raises GraphError when a process exits early or
     ``deadline`` (wall seconds) passes."""
-    default_to_loopback()
+    default_discovery()
     end_time = plan.end_ns / NS_PER_S + MARGIN_STEPS * spec.step
     spec = replace(spec, extra_participants=[*spec.extra_participants, REPLAYER], end_time=end_time)
     graph = _graph(spec, drop)
