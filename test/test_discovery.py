@@ -60,6 +60,19 @@ def test_a_graph_profile_replaces_the_stack_one_with_the_long_lease() -> None:
     assert seconds(config.find(f"{NS}leaseAnnouncement")) == pytest.approx(ANNOUNCEMENT_S)
 
 
+def test_the_cli_prints_the_stack_profile_for_a_users_own_tools() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "prosthesis_stack.cli.main", "discovery-server", "--profile"],
+                         capture_output=True, text=True, check=True).stdout.strip()
+    env = dict.fromkeys(PROFILE_VARIABLES, out)
+    assert seconds(discovery_config(env).find(f"{NS}leaseAnnouncement")) == pytest.approx(ANNOUNCEMENT_S)
+    mine: dict[str, str] = {}
+    use_stack_profile(mine)
+    assert mine == env, "the same file the package's own processes use"
+
+
 def test_a_users_profile_is_left_alone(tmp_path: Path) -> None:
     mine = str(tmp_path / "my_profile.xml")
     env = {"FASTDDS_DEFAULT_PROFILES_FILE": mine, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}

@@ -64,6 +64,11 @@ def _users_profile(env: MutableMapping[str, str]) -> bool:
     return any(name in env and not Path(env[name]).name.startswith(_PREFIX) for name in PROFILE_VARIABLES)
 
 
+def stack_profile_path() -> Path:
+    """The file of the stack's own profile (fast announcements, the default lease)."""
+    return _profile_file(profile_xml(None))
+
+
 def default_discovery(env: MutableMapping[str, str] = os.environ) -> None:
     """Loopback discovery unless the user set a range (a simulator should not join whatever ROS graph is on the LAN
     unless asked to), and the stack's profile (:func:`use_stack_profile`)."""
@@ -75,7 +80,7 @@ def use_stack_profile(env: MutableMapping[str, str] = os.environ) -> None:
     """Fast announcements for the participants this process (or a child started with ``env``) creates from now on,
     unless the user named a profile. Call it before the first ``rclpy.init``: Fast DDS reads the profile once."""
     if not any(name in env for name in PROFILE_VARIABLES):
-        env.update(dict.fromkeys(PROFILE_VARIABLES, str(_profile_file(profile_xml(None)))))
+        env.update(dict.fromkeys(PROFILE_VARIABLES, str(stack_profile_path())))
 
 
 def use_graph_profile(env: MutableMapping[str, str]) -> None:

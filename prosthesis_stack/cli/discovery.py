@@ -20,6 +20,7 @@ import sysconfig
 from pathlib import Path
 
 from prosthesis_base.errors import ConfigError
+from prosthesis_base.ros.discovery import stack_profile_path
 
 SERVER = "fast-discovery-server"
 WHEEL_LIBS = "ros_fastrtps.libs"  # the wheel's bundled libraries (auditwheel), next to its package folder
@@ -42,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="for --ports: DDS participants (processes with nodes) on the busiest host (default 30)")
     parser.add_argument("--print-command", action="store_true",
                         help="print the command line and library path that would run, and exit")
+    parser.add_argument("--profile", action="store_true",
+                        help="print the path of the Fast DDS profile the package's processes use (a participant "
+                             "announced every 0.25 s) and exit: export FASTDDS_DEFAULT_PROFILES_FILE=$(...) for your "
+                             "own tools started before a graph")
 
 
 def server_binary() -> Path:
@@ -115,6 +120,9 @@ def client_setting(address: str, port: int, server_id: int = 0) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.profile:
+        print(stack_profile_path())
+        return 0
     try:
         if args.ports:
             domain = args.domain if args.domain is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
