@@ -6,9 +6,8 @@ Two facts measured here (Fast DDS of the ros-jazzy wheels, loopback discovery):
   one's next periodic announcement, 3 s by default, while the earlier one sees the new endpoints at once: a
   subscriber started before the graph (the bring-up's own monitor, a test's or benchmark's observer, a user's
   ``ros2 topic echo``) is matched from its side, but the graph's writers do not send to it yet, and a volatile
-  topic's first seconds never reach it. Measured with ``prosthesis bringup --record bag --duration 0.2``, whose
-  monitor follows ``/clock``: it heard no tick at all in 1-6 of 12 runs with the default announcements, in none
-  of 24 with an announcement every 0.25 s (its participant's, the graph's alone did not help: 6 of 16).
+  topic's first seconds never reach it (``test/test_discovery.py``). The early participant's own announcements
+  are what matter: the graph's processes announcing often while it did not left the delay in place.
 - A process stopped (SIGSTOP, swapped out) for longer than its lease, 20 s by default, is dropped by the others and
   loses what was in flight when it resumes; in the graph death is the supervisor's to tell (docs/faults.md).
 
