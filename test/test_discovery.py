@@ -19,6 +19,7 @@ from prosthesis_base.ros.discovery import (
     GRAPH_LEASE_S,
     PROFILE_VARIABLES,
     default_discovery,
+    stack_profile_path,
     use_graph_profile,
     use_stack_profile,
 )
@@ -71,6 +72,20 @@ def test_the_cli_prints_the_stack_profile_for_a_users_own_tools() -> None:
     mine: dict[str, str] = {}
     use_stack_profile(mine)
     assert mine == env, "the same file the package's own processes use"
+
+
+def test_a_profile_folder_others_can_write_is_not_used(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import os
+    import stat
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    usual = tmp_path / f"prosthesis_fastdds_{os.getuid()}"
+    assert stack_profile_path().parent == usual and stat.S_IMODE(usual.stat().st_mode) == 0o700
+    usual.chmod(0o777)  # anyone could swap the profile, and with it where DDS sends
+    path = stack_profile_path()
+    assert path.parent != usual and stat.S_IMODE(path.parent.stat().st_mode) == 0o700
+    assert "leaseAnnouncement" in path.read_text()
 
 
 def test_a_users_profile_is_left_alone(tmp_path: Path) -> None:

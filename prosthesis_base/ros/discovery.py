@@ -47,9 +47,20 @@ def profile_xml(lease_s: int | None) -> str:
 """
 
 
+def _private_folder() -> Path:
+    """This user's folder for the profiles under the temporary directory, which nobody else can write (a profile
+    decides where DDS sends): a fresh one if the usual one is someone else's or open to others."""
+    folder = Path(tempfile.gettempdir()) / f"{_PREFIX}{os.getuid()}"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    status = folder.lstat()
+    if folder.is_symlink() or status.st_uid != os.getuid() or status.st_mode & 0o077:
+        return Path(tempfile.mkdtemp(prefix=_PREFIX))
+    return folder
+
+
 def _profile_file(xml: str) -> Path:
-    """``xml`` in a file of the temporary directory named by its content (written once, atomically)."""
-    path = Path(tempfile.gettempdir()) / f"{_PREFIX}{hashlib.sha256(xml.encode()).hexdigest()[:16]}.xml"
+    """``xml`` in a file of this user's private folder named by its content (written once, atomically)."""
+    path = _private_folder() / f"{_PREFIX}{hashlib.sha256(xml.encode()).hexdigest()[:16]}.xml"
     if not path.exists():
         fd, tmp = tempfile.mkstemp(prefix=_PREFIX, suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "w") as f:
