@@ -27,7 +27,7 @@ import yaml
 
 from prosthesis_base import config
 from prosthesis_base.errors import ConfigError
-from prosthesis_base.ros.discovery import use_graph_profile
+from prosthesis_base.ros.discovery import default_discovery, use_graph_profile
 from prosthesis_stack import registry
 from prosthesis_stack.node_params import check_shared, split_params
 
@@ -229,8 +229,8 @@ class Graph:
         self.expected_exits: set[str] = set()
         self.restarts: dict[str, int] = {}
         self.env = dict(os.environ)
-        self.env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.env.setdefault("PYTHONUNBUFFERED", "1")
+        default_discovery(self.env)
         use_graph_profile(self.env)
 
     def __enter__(self) -> Graph:

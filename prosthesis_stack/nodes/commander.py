@@ -120,9 +120,9 @@ class Commander(Node):
 
     def _next_command(self, t_ns: int) -> int:
         """Lockstep: the simulation time of the next command (it is sent in the step that reaches it)."""
-        if not self.pending or self.start_ns is None:
-            return NEVER_NS if self.start_ns is not None else t_ns
-        return self.start_ns + self.pending[0][0]
+        if self.start_ns is None:
+            return t_ns
+        return self.start_ns + self.pending[0][0] if self.pending else NEVER_NS
 
     def _ready(self) -> bool:
         return self._watcher_hears() and self.command.publisher.get_subscription_count() >= self.listeners
