@@ -128,7 +128,11 @@ def test_launch_files_take_nodes_and_clock_arguments() -> None:
     if os.environ.get("PROSTHESIS_REQUIRE_ROS2") == "1":
         from launch import LaunchContext
     else:
-        LaunchContext = pytest.importorskip("launch", reason="no launch package (the ros2cli kit)").LaunchContext
+        # without the kit, `import launch` finds this checkout's launch/ folder (a namespace package): not it
+        launch = pytest.importorskip("launch", reason="no launch package (the ros2cli kit)")
+        if not hasattr(launch, "LaunchContext"):
+            pytest.skip("no launch package (the ros2cli kit); `launch` is only this checkout's launch/ folder")
+        LaunchContext = launch.LaunchContext
 
     module_spec = importlib.util.spec_from_file_location("prosthesis_launch", ROOT / "launch" /
                                                          "prosthesis.launch.py")
