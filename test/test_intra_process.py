@@ -284,7 +284,8 @@ def _record(folder: Path, *, intra: bool, watch: bool, observer: bool) -> tuple[
 def composed_runs(module_ros_domain: int, tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Any]]:
     """The same recorded grasp, composed: through DDS between the nodes (``dds``); in memory with the commander's
     watcher and a reliable observer outside the process, so most topics also go to DDS (``intra``); in memory with
-    nothing outside but the commander (``memory``: DDS carries only /clock and motor/command, to the commander)."""
+    nothing outside but a commander that is woken (``memory``: DDS carries nothing per step, only its wakes,
+    its commands and their acknowledgements)."""
     return {
         "dds": _record(tmp_path_factory.mktemp("dds"), intra=False, watch=True, observer=False),
         "intra": _record(tmp_path_factory.mktemp("intra"), intra=True, watch=True, observer=True),
@@ -350,3 +351,11 @@ def test_a_subscriber_outside_the_composed_process_receives_every_stamped_topic_
     assert len(observer.inputs) >= 9, "every stamped step topic of the finger is observed"
     assert observer.steps >= steps, "the observer stepped through the whole run"
     assert not observer.missing, f"messages the outside subscriber never got: {observer.missing[:5]}"
+
+
+def test_a_commander_that_is_woken_takes_no_clock_and_no_controller_output_from_the_composed_process(
+        composed_runs: dict[str, tuple[Path, Any]]) -> None:
+    commander = composed_runs["memory"][1][0].commanders["/finger"]
+    assert commander.controller_progress is None, "no subscription to motor/command"
+    assert commander.participant.tick == 600 * 1_000_000, "no tick after its last wake, the release at 0.6 s"
+    assert commander.sent == [(0.05, 20.0), (0.6, 0.0)]

@@ -1,7 +1,9 @@
 """A lockstep participant with nothing to do until a later time says so in its ``done`` (``time_ref``): sim_clock
 steps on without it and waits for it again at the first tick at or after that time; the participant then steps
 over the ticks in between at once. The commander (scripted user) does so between its commands, so its process is
-off the path of every other step, and the run stays bit-identical."""
+off the path of every other step, and the run stays bit-identical. A participant may also ask to be woken on
+``/lockstep/wake`` instead of taking every ``/clock`` tick: it then steps only once every other participant has
+finished the tick."""
 
 from __future__ import annotations
 
@@ -27,18 +29,26 @@ END_MS = 40
 class Stepper(Node):
     """A participant without inputs that records the (t_from, t_to) of every step it takes."""
 
-    def __init__(self, name: str, context: Context, resume_at: Callable[[int], int] | None) -> None:
+    def __init__(self, name: str, context: Context, resume_at: Callable[[int], int] | None,
+                 wake: bool = False) -> None:
         super().__init__(name, context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
         self.steps: list[tuple[int, int]] = []
-        self.participant = Participant(self, step=lambda a, b: self.steps.append((a, b)),
-                                       publish_initial=lambda t0: None, resume_at=resume_at)
+        self.on_step: Callable[[], None] = lambda: None
+        self.participant = Participant(self, step=self._step, publish_initial=lambda t0: None,
+                                       resume_at=resume_at, wake=wake)
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        self.steps.append((t_from, t_to))
+        self.on_step()
 
 
-def run_clock(context: Context, resume: dict[str, Callable[[int], int] | None]) -> dict[str, Stepper]:
-    nodes = {name: Stepper(name, context, r) for name, r in resume.items()}
+def run_clock(context: Context, resume: dict[str, Callable[[int], int] | None], woken: frozenset[str] = frozenset(),
+              hook: Callable[[dict[str, Stepper], SimClock], None] = lambda n, c: None) -> dict[str, Stepper]:
+    nodes = {name: Stepper(name, context, r, wake=name in woken) for name, r in resume.items()}
     clock = SimClock(context=context, parameter_overrides=[
         Parameter("participants", value=[f"/{n}" for n in nodes]),
         Parameter("end_time", value=END_MS * MS / 1e9)])
+    hook(nodes, clock)
     finished: list[TimeReference] = []
     clock.create_subscription(TimeReference, FINISHED_TOPIC, finished.append, LATCHED_QOS)
     executor = make_executor(context)
@@ -64,3 +74,24 @@ def test_a_participant_that_needs_no_further_step_is_not_waited_for_again(contex
     nodes = run_clock(context, {"every": None, "first_only": lambda t: 5 * MS if t < 5 * MS else NEVER_NS})
     assert len(nodes["every"].steps) == END_MS
     assert nodes["first_only"].steps == [(0, 5 * MS)]
+
+
+def test_a_woken_participant_steps_after_every_other_one_finished_the_tick_and_takes_no_clock(
+        context: Context) -> None:
+    """The woken one is made first: taking /clock, it would step first at each tick (ticks reach the nodes of a
+    process in the order they joined)."""
+    wakes_sent_when_the_other_stepped: list[int] = []
+    others_when_woken: list[int | None] = []
+
+    def hook(nodes: dict[str, Stepper], clock: SimClock) -> None:
+        nodes["every"].on_step = lambda: wakes_sent_when_the_other_stepped.append(clock.wakes)
+        nodes["woken"].on_step = lambda: others_when_woken.append(nodes["every"].participant.t_prev)
+
+    nodes = run_clock(context, {"woken": lambda t: t + 10 * MS if t < 25 * MS else NEVER_NS, "every": None},
+                      woken=frozenset({"woken"}), hook=hook)
+    assert nodes["woken"].steps == [(0, 10 * MS), (10 * MS, 20 * MS), (20 * MS, 30 * MS)]
+    # the wake for t = 10 ms goes out once the other has finished that tick: only the step to 11 ms sees it sent
+    assert wakes_sent_when_the_other_stepped == [min(k // 10, 3) for k in range(END_MS)]
+    assert others_when_woken == [10 * MS, 20 * MS, 30 * MS]
+    assert nodes["woken"].participant.tick == 30 * MS, "no /clock tick reached it after its last wake"
+    assert len(nodes["every"].steps) == END_MS

@@ -17,6 +17,12 @@ Protocol (a Jacobi co-simulation at a fixed macro step):
    watchdogs) need no handshake.
 4. At start-up ``/clock`` = t_0 repeats; each participant publishes its initial outputs and acknowledges t_0
    once its inputs have arrived, so every connection is matched before the first step.
+5. A participant whose ``done`` carries ``header.frame_id`` = :data:`WAKE_FRAME` is woken instead of ticked:
+   after t_0 it leaves ``/clock`` (a 1 kHz topic it would otherwise take over DDS every step), and ``sim_clock``
+   publishes ``/lockstep/wake`` (``header.stamp`` = the tick, ``source`` = its FQN) at each tick it is due, once
+   every other participant due has finished that tick. So every consumer of its commands has finished step k
+   when it steps to t_k, and a changed command needs only the consumer's ack (3.), no stamped progress input:
+   a scripted user with lookahead (1.) costs the graph nothing between its commands.
 
 Dead is not slow: a participant that is merely slow (a loaded machine, a stopped process) is waited for, however
 long, so a run stays bit-identical. One that is gone is dropped by ``sim_clock`` (told by the supervisor that
@@ -65,6 +71,9 @@ from prosthesis_base.ros.intra import IntraProcessNode
 NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
 ACK_TOPIC = "/lockstep/ack"
+WAKE_TOPIC = "/lockstep/wake"  # sim_clock: sensor_msgs/TimeReference, the tick at which ``source`` must step
+WAKE_FRAME = "wake"
+"""``header.frame_id`` of a ``done`` whose participant is woken on :data:`WAKE_TOPIC` (module docstring, 5.)."""
 FINISHED_TOPIC = "/lockstep/finished"  # sim_clock, once, when every participant finished the step at end_time
 EXITED_TOPIC = "/lockstep/exited"  # a supervisor: std_msgs/String, FQN of a participant whose process exited
 LOST_TOPIC = "/lockstep/lost"  # sim_clock, latched: std_msgs/String, comma-separated FQNs it no longer waits for
@@ -257,10 +266,33 @@ class CommandInput(_CheckedInput[M]):
             self.ack(self.subscription.topic_name)
 
 
+class WokenProgress:
+    """The consumer's progress for an :class:`EventPublisher` of a woken participant (module docstring, 5.): it
+    steps only once every other participant has finished the tick, so the consumer has too, and nothing needs to
+    be subscribed. ``topic`` is a stamped output of the consumer: its publishers name the consumer, for the check
+    that a consumer which never acknowledges is gone."""
+
+    required = False
+    latest_stamp_ns = -1
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self.topic = topic
+        self.lost = False
+        self._topic_name = node.resolve_topic_name(topic)
+
+    @property
+    def topic_name(self) -> str:
+        return self._topic_name
+
+    def arrived(self, t_ns: int) -> bool:
+        return True
+
+
 class EventPublisher(Generic[M]):
     """Publishes an unstamped command so that, in lockstep, a change reaches its consumer exactly one step later.
 
-    ``consumer_progress`` is a stamped output of the consumer (its step-k output proves it finished step k).
+    ``consumer_progress`` is a stamped output of the consumer (its step-k output proves it finished step k), or
+    a :class:`WokenProgress` for a participant that is woken.
     """
 
     def __init__(
@@ -268,7 +300,7 @@ class EventPublisher(Generic[M]):
         node: Node,
         msg_type: type[M],
         topic: str,
-        consumer_progress: StampedInput[Any] | None = None,
+        consumer_progress: StampedInput[Any] | WokenProgress | None = None,
     ) -> None:
         self.publisher = node.create_publisher(msg_type, topic, COMMAND_QOS)
         self.consumer_progress = consumer_progress
@@ -315,6 +347,8 @@ class EventPublisher(Generic[M]):
     def on_ack(self, topic: str) -> None:
         if topic == self.publisher.topic_name:
             self.awaiting_ack = False
+            if isinstance(self.consumer_progress, WokenProgress):
+                self.consumer_progress.lost = False  # a consumer that acknowledges is there (a respawned one)
 
 
 def stamp_problem(stamp_ns: int, now_ns: int, lead_ns: int, stale_ns: int | None, mode: str) -> str | None:
@@ -373,24 +407,43 @@ class _ClockFanout:
         """The host node still holds the subscription (a destroyed node has none) and its context runs."""
         return self.host.context.ok() and self.subscription in self.host.subscriptions
 
+    @classmethod
+    def leave(cls, participant: Participant) -> None:
+        """``participant`` takes no more ticks; the last one to leave takes the subscription with it (DDS then
+        stops sending ``/clock`` to this process)."""
+        for key, fanout in list(cls._by_context.items()):
+            if participant in fanout.members:
+                fanout.members.remove(participant)
+                if not fanout.members and fanout.alive():
+                    fanout.host.destroy_subscription(fanout.subscription)
+                    del cls._by_context[key]
+
     def _on_clock(self, msg: ClockMsg) -> None:
         for member in list(self.members):
             member.on_clock(msg)
 
 
-class Gate(Protocol):
-    """What a :class:`Participant` needs of an input it waits for: a :class:`StampedInput`, or a topic the
-    recorder takes raw."""
+class Produced(Protocol):
+    """A topic some other participant publishes, which may be lost with its producer."""
 
     topic: str
-    required: bool
     lost: bool
-    on_arrival: Callable[[], None]
-    judge: Judge
 
     @property
     def topic_name(self) -> str:
         """The fully qualified topic name."""
+
+
+ProducedT = TypeVar("ProducedT", bound=Produced)
+
+
+class Gate(Produced, Protocol):
+    """What a :class:`Participant` needs of an input it waits for: a :class:`StampedInput`, or a topic the
+    recorder takes raw."""
+
+    required: bool
+    on_arrival: Callable[[], None]
+    judge: Judge
 
     def arrived(self, t_ns: int) -> bool: ...
 
@@ -405,7 +458,9 @@ class Participant:
     The step function reads its inputs with ``StampedInput.at(t_from_ns)`` (lockstep) and publishes outputs
     stamped ``t_to_ns``. ``resume_at(t_ns)``, given, says after each finished step (t_0 included) the earliest
     simulation time the node must step again; ``sim_clock`` does not wait for it on the ticks before (module
-    docstring, 1.), and it then steps from its last tick to the newest at once.
+    docstring, 1.), and it then steps from its last tick to the newest at once. ``wake``: after t_0 the node
+    steps only when ``sim_clock`` wakes it, after every other participant has finished the tick (module
+    docstring, 5.); its events then take a :class:`WokenProgress`.
     """
 
     def __init__(
@@ -422,8 +477,10 @@ class Participant:
         stale_after: float = 1.0,
         ready: Callable[[], bool] = lambda: True,
         resume_at: Callable[[int], int] | None = None,
+        wake: bool = False,
     ) -> None:
         self.node = node
+        self.wakes = wake and mode == "lockstep"
         self._resume_at = resume_at
         self.resume_ns = 0  # lockstep: no step before the first tick at or after this time (``resume_at``)
         self.mode = mode
@@ -460,6 +517,9 @@ class Participant:
             self._done_pub = node.create_publisher(TimeReference, DONE_TOPIC, SYNC_QOS)
             self._ack_pub = node.create_publisher(TimeReference, ACK_TOPIC, SYNC_QOS)
             self._done_msg = TimeReference(source=self.fqn)
+            if self.wakes:
+                self._done_msg.header.frame_id = WAKE_FRAME
+                node.create_subscription(TimeReference, WAKE_TOPIC, guarded(node, self._on_wake), SYNC_QOS)
             self._time_source = self._adopt_time_source()
             _ClockFanout.join(self)
             node.create_subscription(String, LOST_TOPIC, guarded(node, self._on_lost), LATCHED_QOS)
@@ -533,6 +593,19 @@ class Participant:
 
     def on_clock(self, msg: ClockMsg) -> None:
         """A ``/clock`` tick (from the process's one subscription)."""
+        if self.wakes and self._past_start(stamp_to_ns(msg.clock)):
+            _ClockFanout.leave(self)  # sim_clock has its done for t_0, which says that it wakes this one
+            return
+        self._tick(msg)
+
+    def _past_start(self, t_ns: int) -> bool:
+        return self.t_prev is not None and (self._started or t_ns != self.t_prev)
+
+    def _on_wake(self, msg: TimeReference) -> None:
+        if msg.source == self.fqn:
+            self._tick(ClockMsg(clock=msg.header.stamp))
+
+    def _tick(self, msg: ClockMsg) -> None:
         source = self._time_source
         if source is not None and getattr(source, "_clock_sub", None) is None:
             source.clock_callback(msg)
@@ -559,7 +632,7 @@ class Participant:
         if due and self.pending is None and self._finishing is None:
             if not self._started:
                 self._started = True
-                for inp in self.inputs:  # who publishes what, while everyone is there (see _producers)
+                for inp in [*self.inputs, *self._progress()]:  # who publishes what, while all are there (_producers)
                     self._producers(inp)
             self.pending = self._latest_tick
             self._pending_wall = time.monotonic()
@@ -572,7 +645,7 @@ class Participant:
             return
         if not self._started:
             t0 = self.t_prev
-            if self._ready() and self._inputs_ready(t0) and self._events_settled(t0):
+            if self._ready() and self._wake_heard() and self._inputs_ready(t0) and self._events_settled(t0):
                 self._send_done(t0)
             return
         if self._finishing is not None:
@@ -596,6 +669,10 @@ class Participant:
         self._finishing = t_to
         self._try_finish()
 
+    def _wake_heard(self) -> bool:
+        """A woken participant leaves ``/clock`` only once it has sim_clock's wake publisher in its graph."""
+        return not self.wakes or self.node.count_publishers(WAKE_TOPIC) > 0
+
     def _missing(self, t_ns: int) -> list[Gate]:
         return [inp for inp in self.inputs if inp.required and not inp.lost and not inp.arrived(t_ns)]
 
@@ -604,7 +681,7 @@ class Participant:
         self._producers_checked = 0.0  # ask the DDS graph again at once
         self._poke()
 
-    def _orphaned(self, inputs: Sequence[Gate], waited: float) -> list[Gate]:
+    def _orphaned(self, inputs: Sequence[ProducedT], waited: float) -> list[ProducedT]:
         """The ``inputs`` whose every producer sim_clock has dropped (dead, not slow): they will not come. Asked
         of the DDS graph only while a step has been blocked PRODUCER_CHECK_AFTER, and at most that often; never
         while this participant is itself still dropped (catching up after a respawn)."""
@@ -615,7 +692,7 @@ class Participant:
         self._producers_checked = now
         return [inp for inp in inputs if (producers := self._producers(inp)) and producers <= self.gone]
 
-    def _producers(self, inp: Gate) -> set[str]:
+    def _producers(self, inp: Produced) -> set[str]:
         """FQNs of the nodes publishing ``inp``: as the DDS graph has them now or, once they have left it (a clean
         exit), as it had them."""
         infos = self.node.get_publishers_info_by_topic(inp.topic_name)
@@ -624,7 +701,7 @@ class Participant:
             self._known_producers[inp.topic] = current
         return current or self._known_producers.get(inp.topic, set())
 
-    def _mark_lost(self, inputs: Sequence[Gate], why: str) -> None:
+    def _mark_lost(self, inputs: Sequence[Produced], why: str) -> None:
         if inputs:
             self.stale_steps += 1
         for inp in inputs:
@@ -638,14 +715,16 @@ class Participant:
         assert t is not None
         if not self._events_settled(t):
             # a consumer that died before it acknowledged a change: its progress input is orphaned
-            progress = [ev.consumer_progress for ev in self.events
-                        if ev.consumer_progress is not None and not ev.consumer_progress.lost]
+            progress = [p for p in self._progress() if not p.lost]
             self._mark_lost(self._orphaned(progress, time.monotonic() - self._pending_wall), "its producer is gone")
             if not self._events_settled(t):
                 return
         self._finishing = None
         self._send_done(t)
         self._take_tick()
+
+    def _progress(self) -> list[StampedInput[Any] | WokenProgress]:
+        return [ev.consumer_progress for ev in self.events if ev.consumer_progress is not None]
 
     def _events_settled(self, t_ns: int) -> bool:
         settled = [ev.settle(t_ns, self.input_timeout) for ev in self.events]  # every handshake advances at once

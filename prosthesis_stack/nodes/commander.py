@@ -5,7 +5,9 @@ In lockstep it is a participant: it publishes a command in the step whose end ti
 through the change handshake (:class:`~prosthesis_base.ros.lockstep.EventPublisher`), so the controller applies
 it in the following step exactly as :func:`prosthesis_stack.reference.simulate` does. Without a watcher it
 steps only at its commands: its ``done`` names the time of the next one (``time_ref``), so ``sim_clock`` does
-not wait for it in between and its process is off the path of every other step. The watcher subscribes
+not wait for it in between, and it is woken (``/lockstep/wake``) instead of taking ``/clock``: after t_0 the
+graph sends it nothing but its wakes, the acknowledgements of its commands and the end of the run
+(``/lockstep/finished``). The watcher subscribes
 best-effort, as an external user's tool would; a commander that watches answers every step, so the graph never
 runs ahead of what it has taken in.
 """
@@ -19,15 +21,18 @@ from typing import Any
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Float64, String
 
 from prosthesis_base.ros.lockstep import (
+    FINISHED_TOPIC,
+    LATCHED_QOS,
     NEVER_NS,
     NS_PER_S,
     EventPublisher,
     Participant,
     StampedInput,
+    WokenProgress,
     stamp_to_ns,
 )
 
@@ -106,17 +111,27 @@ class Commander(Node):
         ns = namespace.rstrip("/")
         self.pending = sorted((round(t * NS_PER_S), float(f)) for t, f in commands)
         self.sent: list[tuple[float, float]] = []
-        self.controller_progress = StampedInput(self, JointState, f"{ns}/motor/command", required=False)
-        self.command = EventPublisher(self, Float64, f"{ns}/grasp/command", consumer_progress=self.controller_progress)
+        woken = mode == "lockstep" and not watch
+        progress: StampedInput[JointState] | WokenProgress
+        if woken:
+            self.controller_progress = None
+            progress = WokenProgress(self, f"{ns}/motor/command")
+            self.create_subscription(TimeReference, FINISHED_TOPIC, self._on_finished, LATCHED_QOS)
+        else:
+            progress = self.controller_progress = StampedInput(self, JointState, f"{ns}/motor/command",
+                                                               required=False)
+        self.command = EventPublisher(self, Float64, f"{ns}/grasp/command", consumer_progress=progress)
         self.watch = Watcher(self, ns) if watch else None
         self._stepped_ns = 0
+        self._end_ns = 0
         self.start_ns: int | None = None
         # in lockstep the run starts only once grasp/command reaches all its listeners (a recorder too) and the
         # watcher hears every topic it watches
         self.listeners = listeners
-        self.participant = Participant(self, step=self._step, publish_initial=self._on_start,
-                                       inputs=[self.controller_progress], events=[self.command], mode=mode,
-                                       ready=self._ready, resume_at=None if watch else self._next_command)
+        inputs = [] if self.controller_progress is None else [self.controller_progress]
+        self.participant = Participant(self, step=self._step, publish_initial=self._on_start, inputs=inputs,
+                                       events=[self.command], mode=mode, ready=self._ready,
+                                       resume_at=None if watch else self._next_command, wake=woken)
 
     def _next_command(self, t_ns: int) -> int:
         """Lockstep: the simulation time of the next command (it is sent in the step that reaches it)."""
@@ -139,7 +154,11 @@ class Commander(Node):
 
     def _controller_listening(self) -> bool:
         listening = self.command.publisher.get_subscription_count() > 0
-        return self._watcher_hears() and listening and self.controller_progress.latest is not None
+        heard = self.controller_progress is not None and self.controller_progress.latest is not None
+        return self._watcher_hears() and listening and heard
+
+    def _on_finished(self, msg: TimeReference) -> None:
+        self._end_ns = stamp_to_ns(msg.header.stamp)
 
     def _step(self, t_from: int, t_to: int) -> None:
         if self.start_ns is None:
@@ -159,10 +178,10 @@ class Commander(Node):
 
     @property
     def now_ns(self) -> int:
-        """The simulation time reached: in lockstep the newest ``/clock`` tick (the graph steps on between the
-        commands of a commander that does not watch), in realtime the time of its last step."""
+        """The simulation time reached: in lockstep the newest tick it has seen (a commander that does not watch
+        sees its wakes and the end of the run alone), in realtime the time of its last step."""
         tick = self.participant.tick if self.participant.mode == "lockstep" else None
-        return max(self._stepped_ns, tick or 0)
+        return max(self._stepped_ns, tick or 0, self._end_ns)
 
     @property
     def elapsed(self) -> float:

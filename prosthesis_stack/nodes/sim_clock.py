@@ -2,7 +2,9 @@
 
 It advances to t_{k+1} once every live participant has reported ``/lockstep/done`` for t_k (see
 :mod:`prosthesis_base.ros.lockstep`); one whose ``done`` says it has nothing to do until a later time
-(``time_ref``) is waited for again at the first tick at or after it.
+(``time_ref``) is waited for again at the first tick at or after it. One whose ``done`` asks to be woken
+(``header.frame_id`` = ``wake``) is woken on ``/lockstep/wake`` at such a tick, once every other participant due
+has finished it (and again every ``WAKE_REPEAT_PERIOD`` while it does not answer).
 
 Dead is not slow: a participant is waited for however long it takes, unless
 it is known to be gone, within a second of wall time:
@@ -45,6 +47,8 @@ from prosthesis_base.ros.lockstep import (
     LOST_TOPIC,
     NS_PER_S,
     SYNC_QOS,
+    WAKE_FRAME,
+    WAKE_TOPIC,
     ns_to_stamp,
     set_stamp,
     stamp_to_ns,
@@ -59,6 +63,7 @@ EXIT_NOTICE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliabi
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 GRAPH_CHECK_PERIOD = 0.2  # [s] wall: how often a blocked clock asks the DDS graph who is still there
 STARTUP_REPORT_PERIOD = 5.0  # [s] wall: how often the clock says whom it still waits for at start-up
+WAKE_REPEAT_PERIOD = 0.2  # [s] wall: a wake not answered is sent again (one sent before its reader matched)
 
 
 class SimClock(Node):
@@ -75,6 +80,10 @@ class SimClock(Node):
         self.lost: set[str] = set()
         self._dropped_at: dict[str, int] = {}  # the clock's time when each lost participant was dropped
         self._resume_at: dict[str, int] = {}  # participants with nothing to do before a later tick (time_ref)
+        self.wakers: set[str] = set()  # participants woken on WAKE_TOPIC (their done says so)
+        self._woken: set[str] = set()  # those woken for the current tick
+        self._woken_wall = 0.0
+        self.wakes = 0
         self.seen: set[str] = set()  # participants seen in the DDS graph: leaving it is dying
         self._graph_checked = 0.0
         self.started = not self.expected
@@ -89,6 +98,7 @@ class SimClock(Node):
         self._pub = self.create_publisher(ClockMsg, "/clock", SYNC_QOS)
         self._finished = self.create_publisher(TimeReference, FINISHED_TOPIC, LATCHED_QOS)
         self._lost_pub = self.create_publisher(String, LOST_TOPIC, LATCHED_QOS)
+        self._wake_pub = self.create_publisher(TimeReference, WAKE_TOPIC, SYNC_QOS)
         self.create_subscription(TimeReference, DONE_TOPIC, guarded(self, self._on_done), SYNC_QOS)
         self.create_subscription(String, EXITED_TOPIC, guarded(self, self._on_exited), EXIT_NOTICE_QOS)
         self.create_timer(0.02, guarded(self, self._on_wall_timer), clock=steady_clock())
@@ -116,9 +126,31 @@ class SimClock(Node):
             self.diagnostics.publish()  # a monitor learns at once, not at the next periodic report
         if t == self.t_ns and source in self.waiting:
             self._resume_at[source] = stamp_to_ns(msg.time_ref)
+            if msg.header.frame_id == WAKE_FRAME:
+                self.wakers.add(source)
+            else:
+                self.wakers.discard(source)
             self.waiting.discard(source)
-            if not self.waiting:
-                self._advance()
+            self._step_on()
+
+    def _step_on(self) -> None:
+        """Advance once nobody is waited for; wake those who wait to be woken once nobody else is."""
+        if not self.waiting:
+            self._advance()
+        elif self.started and self.waiting <= self.wakers:
+            self._wake(self.waiting - self._woken)
+
+    def _wake(self, names: set[str]) -> None:
+        if not names:
+            return
+        msg = TimeReference()
+        set_stamp(msg.header.stamp, self.t_ns)
+        for name in sorted(names):
+            msg.source = name
+            self._wake_pub.publish(msg)
+            self.wakes += 1
+        self._woken |= names
+        self._woken_wall = time.monotonic()
 
     def _advance(self) -> None:
         if not self.started:
@@ -139,9 +171,12 @@ class SimClock(Node):
         self.t_ns += self.step_ns
         self.steps += 1
         self.waiting = {p for p in self.expected - self.lost if self._resume_at.get(p, 0) <= self.t_ns}
+        self._woken = set()
         self._publish()
         if not self.waiting:
             self._held = True
+        elif self.waiting <= self.wakers:
+            self._wake(self.waiting)
 
     def _due(self) -> bool:
         sim_elapsed = (self.t_ns + self.step_ns - self._sim_start) / NS_PER_S
@@ -163,6 +198,8 @@ class SimClock(Node):
         if self._held and not self.waiting:
             self._advance()
             return
+        if self._woken & self.waiting and now - self._woken_wall > WAKE_REPEAT_PERIOD:
+            self._wake(self._woken & self.waiting)
         timeout = self.params.participant_timeout
         if self.waiting and timeout > 0.0 and blocked > timeout:
             self._drop(sorted(self.waiting), "stopped answering")
@@ -203,8 +240,7 @@ class SimClock(Node):
         self.waiting -= set(names)
         self._publish_lost()
         self.diagnostics.publish()
-        if not self.waiting:
-            self._advance()
+        self._step_on()
 
     def _publish_lost(self) -> None:
         self._lost_pub.publish(String(data=",".join(sorted(self.lost))))
@@ -218,6 +254,7 @@ class SimClock(Node):
             "steps": self.steps,
             "steps_per_s": round(self.steps / elapsed, 1),
             "participants": len(self.expected),
+            "wakes": self.wakes,
             "lost": ",".join(sorted(self.lost)),
         }
 
