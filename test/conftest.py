@@ -182,6 +182,23 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                 item.add_marker(pytest.mark.flaky(reruns=GRAPH_RERUNS))
 
 
+RERUN_REASON_LINES = 15
+_rerun_reasons: list[tuple[str, str]] = []
+
+
+def pytest_runtest_logreport(report: pytest.TestReport) -> None:
+    """Keep why a rerun test failed the first time (the summary's ``-rR`` names it, without the reason)."""
+    if report.outcome == "rerun":
+        lines = report.longreprtext.strip().splitlines()[-RERUN_REASON_LINES:]
+        _rerun_reasons.append((report.nodeid, "\n".join(lines)))
+
+
+def pytest_terminal_summary(terminalreporter: Any) -> None:
+    for nodeid, reason in _rerun_reasons:
+        terminalreporter.write_sep("-", f"first failure of rerun {nodeid}")
+        terminalreporter.write_line(reason)
+
+
 ROS_FREE_NICENESS = 10
 
 
