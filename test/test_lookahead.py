@@ -15,8 +15,18 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import TimeReference
+from std_msgs.msg import Float64
 
-from prosthesis_base.ros.lockstep import FINISHED_TOPIC, LATCHED_QOS, NEVER_NS, Participant
+from prosthesis_base.ros.lockstep import (
+    FINISHED_TOPIC,
+    LATCHED_QOS,
+    NEVER_NS,
+    STATE_QOS,
+    EventPublisher,
+    Participant,
+    WokenProgress,
+    set_stamp,
+)
 from prosthesis_base.ros.runtime import make_executor
 from prosthesis_stack.nodes.sim_clock import SimClock
 
@@ -95,3 +105,64 @@ def test_a_woken_participant_steps_after_every_other_one_finished_the_tick_and_t
     assert others_when_woken == [10 * MS, 20 * MS, 30 * MS]
     assert nodes["woken"].participant.tick == 30 * MS, "no /clock tick reached it after its last wake"
     assert len(nodes["every"].steps) == END_MS
+
+
+class Consumer(Node):
+    """A participant that publishes a stamped output every step and never acknowledges a command."""
+
+    def __init__(self, context: Context) -> None:
+        super().__init__("consumer", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.out = self.create_publisher(TimeReference, "/consumer_out", STATE_QOS)
+        self.participant = Participant(self, step=lambda a, b: self._publish(b), publish_initial=self._publish)
+
+    def _publish(self, t_ns: int) -> None:
+        msg = TimeReference()
+        set_stamp(msg.header.stamp, t_ns)
+        self.out.publish(msg)
+
+
+class CommandAt5ms(Node):
+    """A woken participant that changes its command at 5 ms (then needs no further step)."""
+
+    def __init__(self, context: Context) -> None:
+        super().__init__("woken", context=context, parameter_overrides=[Parameter("use_sim_time", value=True)])
+        self.progress = WokenProgress(self, "/consumer_out")
+        self.command = EventPublisher(self, Float64, "/command", consumer_progress=self.progress)
+        self.participant = Participant(self, step=self._step, publish_initial=lambda t0: None, events=[self.command],
+                                       resume_at=lambda t: 5 * MS if t < 5 * MS else NEVER_NS, wake=True)
+
+    def _step(self, t_from: int, t_to: int) -> None:
+        self.command.offer(Float64(data=1.0))
+
+
+def test_a_woken_participant_waiting_for_an_ack_steps_on_once_its_consumer_is_known_to_have_exited(
+        context: Context) -> None:
+    """Dead is not slow: the consumer exits (its supervisor says so) before it acknowledged the change."""
+    from std_msgs.msg import String
+
+    from prosthesis_base.ros.lockstep import EXITED_TOPIC
+    from prosthesis_stack.nodes.sim_clock import EXIT_NOTICE_QOS
+
+    consumer, woken = Consumer(context), CommandAt5ms(context)
+    clock = SimClock(context=context, parameter_overrides=[
+        Parameter("participants", value=["/consumer", "/woken"]), Parameter("end_time", value=END_MS * MS / 1e9)])
+    finished: list[TimeReference] = []
+    clock.create_subscription(TimeReference, FINISHED_TOPIC, finished.append, LATCHED_QOS)
+    supervisor = clock.create_publisher(String, EXITED_TOPIC, EXIT_NOTICE_QOS)
+    executor = make_executor(context)
+    for node in (consumer, woken, clock):
+        executor.add_node(node)
+
+    def spin() -> None:
+        executor.spin_once(timeout_sec=0.05)
+
+    try:
+        assert wait_for(lambda: woken.command.awaiting_ack, 30.0, spin), "the change went out at 5 ms"
+        assert clock.t_ns == 5 * MS, "and the clock waits for its ack"
+        executor.remove_node(consumer)
+        consumer.destroy_node()
+        supervisor.publish(String(data="/consumer"))
+        assert wait_for(lambda: bool(finished), 30.0, spin), f"sim_clock stopped at {clock.t_ns / MS} ms"
+        assert woken.progress.lost and clock.lost == {"/consumer"}
+    finally:
+        executor.shutdown()
