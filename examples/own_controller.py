@@ -64,13 +64,11 @@ class GraspToForce:
                 self.hold_angle = angle
                 self._go("BRAKING", t)
             return 40.0, 30.0 if force < 1.0 else min(5.0, max(0.5, self.target - force)), True, False
-        if s == "BRAKING":  # the rotor holds the grip until the brake reports its torque
-            # never back off: in realtime the newest angle can be older than the newest force (another topic), and
-            # at closing speed a few ms of it are the whole squeeze
-            self.hold_angle = max(self.hold_angle, angle)
+        if s == "BRAKING":  # creep on at the slowest speed until the brake reports its torque: in realtime the
+            # newest angle can be older than the newest force (another topic), and holding it backs off the object
             if brake >= 1.5:
                 self._go("HOLDING", t)
-            return self.hold_angle, 30.0, True, True
+            return 40.0, 0.5, True, True
         if s == "HOLDING":  # coils off: the brake alone holds the grip
             self.held_force.append(force)
             if t - self.since >= self.hold:
