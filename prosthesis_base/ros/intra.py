@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import time
 from collections import deque
 from collections.abc import Callable
 from typing import Any, ClassVar, TypeVar
@@ -49,6 +50,9 @@ from prosthesis_base.ros.guard import guarded
 
 WAKE_PERIOD_S = 1e-6
 """The one-shot wake-up timer's period: it fires as soon as the executor gets to it."""
+WAVES_BUDGET_S = 2e-3
+"""How long [s] one wake-up hands over waves before it lets the executor run its timers, services and DDS messages
+(the stop request, ``ros2 param set`` and messages from other processes wait at most this long)."""
 ECHOES_KEPT = 64
 """DDS copies a local subscription waits for at least (beyond its depth they were dropped by its DDS history)."""
 
@@ -296,11 +300,24 @@ class IntraProcess:
         self._wake.reset()
 
     def _deliver(self) -> None:
-        """One wave: what was queued when it began; what its callbacks publish goes in the next one."""
+        """Waves, one after another, for at most :data:`WAVES_BUDGET_S`: each delivers what was queued when it
+        began, and what its callbacks publish goes in the next one. Then the executor gets its turn."""
         if self._wake is not None:
             self._wake.cancel()
-        self._armed = False
+        self._armed = True  # what the callbacks post waits for the next wave, not for the timer
         queue = self.queue
+        deadline = time.perf_counter() + WAVES_BUDGET_S
+        try:
+            while queue:
+                self._wave(queue)
+                if time.perf_counter() >= deadline:
+                    break
+        finally:
+            self._armed = False
+            if queue:
+                self._arm()
+
+    def _wave(self, queue: deque[LocalSubscription]) -> None:
         for _ in range(len(queue)):
             sub = queue.popleft()
             if sub.active and sub.inbox:

@@ -56,11 +56,12 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, Generic, Protocol, TypeVar
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
@@ -105,15 +106,15 @@ CLOCK_SKEW_S = 0.5
 """Realtime: how far ahead of this host's wall clock a stamp may be [s] (another host's clock, NTP-synchronised)."""
 
 
-def stamp_to_ns(stamp: Time) -> int:
+def stamp_to_ns(stamp: TimeMsg) -> int:
     return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
 
 
-def ns_to_stamp(t_ns: int) -> Time:
-    return Time(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
+def ns_to_stamp(t_ns: int) -> TimeMsg:
+    return TimeMsg(sec=t_ns // NS_PER_S, nanosec=t_ns % NS_PER_S)
 
 
-def set_stamp(stamp: Time, t_ns: int) -> Time:
+def set_stamp(stamp: TimeMsg, t_ns: int) -> TimeMsg:
     """``stamp`` set to ``t_ns`` in place (no new message object)."""
     stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
     return stamp
@@ -419,8 +420,9 @@ class _ClockFanout:
                     del cls._by_context[key]
 
     def _on_clock(self, msg: ClockMsg) -> None:
+        time_point = Time.from_msg(msg.clock)  # one for every member's clock (rclpy makes one per node)
         for member in list(self.members):
-            member.on_clock(msg)
+            member.on_clock(msg, time_point)
 
 
 class Produced(Protocol):
@@ -591,12 +593,12 @@ class Participant:
         """The node still has its lockstep publishers (a destroyed node has none)."""
         return self._done_pub in self.node.publishers
 
-    def on_clock(self, msg: ClockMsg) -> None:
-        """A ``/clock`` tick (from the process's one subscription)."""
+    def on_clock(self, msg: ClockMsg, time_point: Time | None = None) -> None:
+        """A ``/clock`` tick (from the process's one subscription); ``time_point``: ``msg.clock`` as an rclpy Time."""
         if self.wakes and self._past_start(stamp_to_ns(msg.clock)):
             _ClockFanout.leave(self)  # sim_clock has its done for t_0, which says that it wakes this one
             return
-        self._tick(msg)
+        self._tick(msg, time_point)
 
     def _past_start(self, t_ns: int) -> bool:
         return self.t_prev is not None and (self._started or t_ns != self.t_prev)
@@ -605,10 +607,16 @@ class Participant:
         if msg.source == self.fqn:
             self._tick(ClockMsg(clock=msg.header.stamp))
 
-    def _tick(self, msg: ClockMsg) -> None:
+    def _tick(self, msg: ClockMsg, time_point: Time | None = None) -> None:
         source = self._time_source
         if source is not None and getattr(source, "_clock_sub", None) is None:
-            source.clock_callback(msg)
+            clocks = getattr(source, "_associated_clocks", None)
+            if time_point is None or clocks is None:
+                source.clock_callback(msg)
+            else:  # what clock_callback does, with the Time made once for the process
+                source._last_time_set = time_point
+                for clock in clocks:
+                    clock.set_ros_time_override(time_point)
         self._on_clock(msg)
 
     def _on_clock(self, msg: ClockMsg) -> None:
