@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from prosthesis_sim.models.contact import (
     ObjectParams,
@@ -58,6 +57,7 @@ from prosthesis_sim.models.kinematics import (
     return_spring_torque,
 )
 from prosthesis_sim.models.phalanx import ReducedFinger
+from prosthesis_sim.models.spline import not_a_knot_coefficients
 
 __all__ = ["FingerParams", "FingerSide", "FingerState", "ObjectParams", "object_for"]
 
@@ -336,18 +336,18 @@ def pose_table(finger: FingerParams, kinematics: FingerKinematics, reduced: Redu
     rest_cell = math.ceil(RANGE_MARGIN / TABLE_STEP)
     cells = rest_cell + math.ceil((kinematics.q1_max + RANGE_MARGIN - q10) / TABLE_STEP)
     grid = q10 + TABLE_STEP * (np.arange(cells + 1) - rest_cell)
-    damping = np.asarray(finger.joint_damping)
+    damping = [float(b) for b in finger.joint_damping]
     values = np.zeros((grid.size, TABLE_COLUMNS))
     for i, q1 in enumerate(grid):
         q, jac, _, links, omega, _, tip, tip_rate, travel, lever, mass, dmass = kinematics.pose(float(q1))
-        jc = np.asarray(jac)
-        spring = float(jc @ return_spring_torque(finger, q))
+        spring = sum(j * s for j, s in zip(jac, return_spring_torque(finger, q).tolist(), strict=True))
+        viscous = sum(b * j * j for b, j in zip(damping, jac, strict=True))
         gravity = reduced.gravity_force(links, omega) if reduced.has_gravity else 0.0
         coupled = [*jac[1:], *[0.0] * (MAX_COUPLED + 1 - len(jac))]
-        values[i] = (travel, lever, mass, dmass, spring, float(damping @ jc**2), tip.real, tip.imag,
+        values[i] = (travel, lever, mass, dmass, spring, viscous, tip.real, tip.imag,
                      tip_rate.real, tip_rate.imag, gravity, *coupled)
-    coefficients = CubicSpline(grid, values, axis=0).c  # (power 3..0, cell, column)
-    rows = [tuple(coefficients[::-1, i, :].T.ravel().tolist()) for i in range(cells)]
+    coefficients = not_a_knot_coefficients(values, TABLE_STEP)  # (power 0..3, cell, column): no BLAS, no LAPACK
+    rows = [tuple(coefficients[:, i, :].T.ravel().tolist()) for i in range(cells)]
     return rest_cell, rows
 
 
