@@ -4,12 +4,12 @@ rosbag2_bagfile_information:
   custom_data:
     prosthesis_stack.golden.command: python -m prosthesis_stack.bags.golden 
       --replace
-    prosthesis_stack.golden.commit: 618e55370bfe0a7bbc218f87a630e3da1b56d876
+    prosthesis_stack.golden.commit: 5266949dc3f77eece6bee28ee77de6af4b66f618
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
     prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.parameters: '{"/bag_recorder": {"input_timeout": 60.0,
-      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.grasp_hold_release_b2pzocty/raw",
+      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.grasp_hold_release_38k1t431/raw",
       "step_topics": ["motor/joint_states", "motor/phases", "motor/driver", "brake/state",
       "joint_states", "motor/load", "contact/wrench", "fingertip/wrench", "motor/command",
       "motor/enable", "brake/command", "grasp/state", "grasp/target"], "storage":
@@ -84,11 +84,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 1800000000
-    message_count: 10965
+    message_count: 10834
     path: grasp_hold_release.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 10965
+  message_count: 10834
   relative_file_paths:
   - grasp_hold_release.mcap
   ros_distro: rosbags
@@ -441,7 +441,7 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 137
+  - message_count: 6
     topic_metadata:
       name: /parameter_events
       offered_qos_profiles:

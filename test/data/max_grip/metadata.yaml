@@ -5,12 +5,12 @@ rosbag2_bagfile_information:
     prosthesis_stack.golden.command: python -m prosthesis_stack.bags.golden 
       --replace
     prosthesis_stack.golden.commit: 
-      618e55370bfe0a7bbc218f87a630e3da1b56d876-dirty
+      5266949dc3f77eece6bee28ee77de6af4b66f618-dirty
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
     prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.parameters: '{"/bag_recorder": {"input_timeout": 60.0,
-      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.max_grip_ysfwt6gv/raw",
+      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.max_grip_k98h46g0/raw",
       "step_topics": ["motor/joint_states", "motor/phases", "motor/driver", "brake/state",
       "joint_states", "motor/load", "contact/wrench", "fingertip/wrench", "motor/command",
       "motor/enable", "brake/command", "grasp/state", "grasp/target"], "storage":
@@ -84,11 +84,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 1400000000
-    message_count: 8558
+    message_count: 8427
     path: max_grip.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 8558
+  message_count: 8427
   relative_file_paths:
   - max_grip.mcap
   ros_distro: rosbags
@@ -441,10 +441,25 @@ rosbag2_bagfile_information:
       type: sensor_msgs/msg/JointState
       type_description_hash: 
         RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
-  - message_count: 136
+  - message_count: 5
     topic_metadata:
       name: /parameter_events
       offered_qos_profiles:
+      - avoid_ros_namespace_conventions: false
+        deadline:
+          nsec: 854775807
+          sec: 9223372036
+        depth: 0
+        durability: volatile
+        history: unknown
+        lifespan:
+          nsec: 854775807
+          sec: 9223372036
+        liveliness: automatic
+        liveliness_lease_duration:
+          nsec: 854775807
+          sec: 9223372036
+        reliability: reliable
       - avoid_ros_namespace_conventions: false
         deadline:
           nsec: 854775807
