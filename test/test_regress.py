@@ -4,7 +4,9 @@ its own ROS domain, composed in one process: lockstep makes it bit-identical to 
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +14,7 @@ import pytest
 import yaml
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from prosthesis_stack.bags.golden import GOLDEN_CASES, KEY, OVERRIDES_KEY, POLICIES_KEY, topic_policies
+from prosthesis_stack.bags.golden import GOLDEN_CASES, KEY, OVERRIDES_KEY, POLICIES_KEY, source_commit, topic_policies
 from prosthesis_stack.bags.reader import BagReader
 from prosthesis_stack.bags.regress.bagdata import read_bag
 from prosthesis_stack.bags.regress.compare import compare
@@ -422,3 +424,25 @@ def test_overrides_are_parsed_and_typed() -> None:
         parse_overrides(["squeeze_gain=8"])
     with pytest.raises(OverrideError, match="unknown node"):
         parse_overrides(["gripper.squeeze_gain=8"])
+
+
+def test_the_commit_a_golden_names_is_dirty_for_source_changes_only(tmp_path: Path) -> None:
+    assert source_commit(tmp_path) == "unknown", "not a git tree"
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True, text=True, check=True,
+                              env={**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t",
+                                   "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t"}).stdout.strip()
+
+    git("init", "-q")
+    (tmp_path / "test" / "data").mkdir(parents=True)
+    (tmp_path / "model.py").write_text("a = 1\n")
+    (tmp_path / "test" / "data" / "golden.mcap").write_text("old")
+    git("add", ".")
+    git("commit", "-qm", "x")
+    head = git("rev-parse", "HEAD")
+    assert source_commit(tmp_path) == head
+    (tmp_path / "test" / "data" / "golden.mcap").write_text("new")
+    assert source_commit(tmp_path) == head, "a golden just rewritten is not a change of the source"
+    (tmp_path / "model.py").write_text("a = 2\n")
+    assert source_commit(tmp_path) == f"{head}-dirty"

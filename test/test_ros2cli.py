@@ -341,8 +341,9 @@ class TestLockstepLaunchWithController:
 
         states = graph.probe.collect(String, "/finger/grasp/state")
         forces = graph.probe.collect(WrenchStamped, "/finger/fingertip/wrench")
-        # -w 2: once both subscribers (grasp_controller, bag_recorder) are matched
-        out = graph.user.run("ros2", "topic", "pub", "--once", "-w", "2", "/finger/grasp/command",
+        # -w 2: once both subscribers (grasp_controller, bag_recorder) are matched; --keep-alive 3 as the README
+        # says: matched on the writer's side is not yet on the reader's, and the default 0.1 s once lost the message
+        out = graph.user.run("ros2", "topic", "pub", "--once", "-w", "2", "--keep-alive", "3", "/finger/grasp/command",
                              "std_msgs/msg/Float64", "{data: 10.0}")
         assert out.returncode == 0, out.stdout + out.stderr
         assert graph.probe.wait(lambda: bool(states) and states[-1].data == "HOLDING", 300.0), (

@@ -18,7 +18,7 @@ per scenario into ``OUTDIR/<name>`` (default ``test/data``; rosbag2, MCAP with z
 
 metadata.yaml ``custom_data`` (``prosthesis_stack.golden.*``) says what made the bag: ``scenario``, ``decimation``,
 ``policies``, ``overrides`` (what ``regress`` runs the fresh graph with), ``parameters`` (every node's full
-parameter set as launched), ``commit`` (``git describe --always --dirty`` of the source tree, or ``unknown``),
+parameter set as launched), ``commit`` (:func:`source_commit`),
 ``command`` (the command line) and ``namespace``.
 """
 
@@ -216,15 +216,24 @@ def step_ns(reader: BagReader) -> int:
     return min(diffs) if diffs else 1_000_000
 
 
-def source_commit() -> str:
-    """``git describe --always --dirty`` of the tree this package runs from, or ``unknown`` (an install)."""
-    root = Path(__file__).resolve().parents[2]
-    try:
-        done = subprocess.run(["git", "-C", str(root), "describe", "--always", "--dirty", "--abbrev=40"],
-                              capture_output=True, text=True, timeout=10, check=False)
-    except (OSError, subprocess.SubprocessError):
+def source_commit(root: Path | None = None) -> str:
+    """The commit of the tree this package runs from (or ``root``), ``-dirty`` if its tracked files changed (the
+    goldens of ``test/data`` aside: one run rewrites several), or ``unknown`` (an install)."""
+    root = root or Path(__file__).resolve().parents[2]
+    head = _git(root, "rev-parse", "HEAD")
+    if head is None:
         return "unknown"
-    return done.stdout.strip() if done.returncode == 0 and done.stdout.strip() else "unknown"
+    changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)test/data")
+    return f"{head}-dirty" if changed is None or changed else head
+
+
+def _git(root: Path, *args: str) -> str | None:
+    try:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10,
+                              check=False)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
 
 
 def make_golden(outdir: Path | str, name: str, case: GoldenCase, *, decimate: int = DEFAULT_DECIMATION,
