@@ -363,7 +363,9 @@ def radius_vector_small(r_oji: VectorLike, psi: VectorLike, r_jik: VectorLike) -
     The paper's expression is the first-order (small-rotation) form: it gives the displacement
     ``psi x r_jik`` of point k when its link turns by the small rotation vector ``psi`` about joint j.
     """
-    return np.asarray(r_oji, dtype=float) + np.cross(np.asarray(psi, dtype=float), np.asarray(r_jik, dtype=float))
+    out: FloatArray = np.asarray(r_oji, dtype=float) + np.cross(np.asarray(psi, dtype=float),
+                                                               np.asarray(r_jik, dtype=float))
+    return out
 
 
 def radius_vector(r_oji: VectorLike, rotation: FloatArray, r_jik: VectorLike) -> FloatArray:

@@ -76,7 +76,8 @@ def angular_coupling_rate(psi: float, theta: float, psi_dot: float, theta_dot: f
     ct, st = math.cos(theta), math.sin(theta)
     d_psi = np.array([[0.0, cp, 0.0], [0.0, -ct * sp, 0.0], [0.0, st * sp, 0.0]])
     d_theta = np.array([[0.0, 0.0, 0.0], [0.0, -st * cp, ct], [0.0, -ct * cp, -st]])
-    return d_psi * psi_dot + d_theta * theta_dot
+    rate: FloatArray = d_psi * psi_dot + d_theta * theta_dot
+    return rate
 
 
 def newton_euler_link(
