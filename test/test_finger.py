@@ -194,14 +194,15 @@ def test_hold_on_the_brake_loses_grip_as_the_pad_relaxes() -> None:
 
 
 def test_sub_step_is_matched_to_the_stiffness_and_never_below_the_configured_one() -> None:
-    """The rigid preset (100 N/mm) keeps the configured 0.1 ms (omega h ~ 0.67); the default padded object
-    (10 N/mm) allows 0.25 ms, and the rod alone bounds a soft object's step."""
+    """The rigid preset (100 N/mm) needs 0.118 ms, and never less than the configured 0.1 ms (omega h = 0.68
+    there); the default padded object (10 N/mm) allows 0.339 ms, and the rod alone bounds a soft object's step."""
     rigid = FingerSide(FINGER, object_preset("rigid")).substep
     padded = FingerSide(FINGER, object_preset("rigid_padded")).substep
     soft = FingerSide(FINGER, object_preset("soft_foam")).substep
-    assert rigid == FINGER.substep
-    assert 2.4e-4 < padded < 2.6e-4, padded
-    assert padded < soft < 5e-4, soft
+    assert 1.1e-4 < rigid < 1.25e-4, rigid
+    assert FingerSide(replace(FINGER, substep=2e-4), object_preset("rigid")).substep == 2e-4, "never below substep"
+    assert 3.3e-4 < padded < 3.45e-4, padded
+    assert padded < soft < 6e-4, soft
 
 
 def test_matched_sub_step_tracks_the_configured_one_through_a_grasp() -> None:

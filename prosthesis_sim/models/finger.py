@@ -16,13 +16,14 @@ with the coupling Jacobian ``J = dq/dq1`` and the drive-rod travel ``s(q1)`` of 
 (contact.py), so a node and the in-process reference integrate it identically and a retune keeps it.
 
 Integrator: classical RK4 with a sub-step matched to the stiffness of the rod and the object
-(:func:`matched_substep`): the longest step with ``omega_max h <= STABLE_OMEGA_H`` (0.6, well inside RK4's
+(:func:`matched_substep`): the longest step with ``omega_max h <= STABLE_OMEGA_H`` (0.8, well inside RK4's
 stability region, |omega h| < 2.8), where ``omega_max`` is the fastest undamped mode of the rod and the contact
 (linearised at :data:`REFERENCE_FORCE`) over the MCP range, and never shorter than ``substep`` (0.1 ms). The
-stiffest preset (``rigid``, 100 N/mm) puts the fastest mode near 1 kHz: 0.1 ms, 10 sub-steps per 1 ms macro step;
-the default ``rigid_padded`` (10 N/mm) allows 0.25 ms, 4 sub-steps. Fewer sub-steps than that change the default
-grasp's contact force by < 1e-4 relative (docs/benchmarks.md); RK4 at 0.1 ms conserves energy to < 1e-6 relative
-over a free swing.
+stiffest preset (``rigid``, 100 N/mm) puts the fastest mode near 1 kHz: 0.118 ms, 9 sub-steps per 1 ms macro step;
+the default ``rigid_padded`` (10 N/mm) allows 0.339 ms, 3 sub-steps (13 right-hand sides per step with the
+output's). The matched sub-step changes the default grasp's contact force by < 1e-4 of the grip and the joint
+angles by < 1e-3 deg against the configured 0.1 ms (``test_finger.py``); RK4 at 0.1 ms conserves energy to
+< 1e-6 relative over a free swing.
 After each sub-step the joint stop is applied as an inelastic clamp (position held at the limit, velocity into
 the limit set to zero: exact rest at the initial angles, no stiff penalty) and the stiction bristle is cut back
 to the friction cone (slip). The hot path is plain floats: the q1-only terms come from :func:`pose_table`, a
@@ -352,7 +353,7 @@ def pose_table(finger: FingerParams, kinematics: FingerKinematics, reduced: Redu
 
 
 #: RK4 sub-step bound on the fastest undamped mode (module docstring)
-STABLE_OMEGA_H = 0.6
+STABLE_OMEGA_H = 0.8
 #: [N] contact force at which a nonlinear contact law (exponent > 1) is linearised for the fastest mode
 REFERENCE_FORCE = 100.0
 
