@@ -4,13 +4,12 @@ rosbag2_bagfile_information:
   custom_data:
     prosthesis_stack.golden.command: python -m prosthesis_stack.bags.golden 
       --replace
-    prosthesis_stack.golden.commit: 
-      5266949dc3f77eece6bee28ee77de6af4b66f618-dirty
+    prosthesis_stack.golden.commit: 0de1455b616674edd14fb5bf8bab945ceb974e8b
     prosthesis_stack.golden.decimation: '5'
     prosthesis_stack.golden.namespace: /finger
     prosthesis_stack.golden.overrides: '{}'
     prosthesis_stack.golden.parameters: '{"/bag_recorder": {"input_timeout": 60.0,
-      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.max_grip_k98h46g0/raw",
+      "lockstep": true, "namespaces": ["/finger"], "output": "/work/main/test/data/.max_grip_a9v05wiu/raw",
       "step_topics": ["motor/joint_states", "motor/phases", "motor/driver", "brake/state",
       "joint_states", "motor/load", "contact/wrench", "fingertip/wrench", "motor/command",
       "motor/enable", "brake/command", "grasp/state", "grasp/target"], "storage":
