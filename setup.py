@@ -46,6 +46,7 @@ setup(
         "ros-jazzy-rmw-fastrtps-cpp>=8.4,<8.5",
         "numpy>=1.26,<3",
         "scipy>=1.11,<2",
+        "numba>=0.60,<1",
         "rosbags>=0.11,<0.12",
         "matplotlib>=3.8,<4",
         "PyYAML>=6,<7",

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import numpy as np
 
@@ -227,3 +230,33 @@ def test_passive_joint_torques_are_the_spring_and_friction_laws() -> None:
     q, qd = [0.5, 0.7, 0.4], [0.3, -0.02, 1.5]
     expected = return_spring_torque(FINGER, q) + joint_friction_torque(FINGER, qd)
     assert np.allclose(side._passive_torques(q, qd), expected, rtol=1e-14, atol=0.0)
+
+
+GRASP_DIGEST = """
+import hashlib, struct
+from prosthesis_sim.models.contact import object_preset
+from prosthesis_sim.models.finger import FingerSide
+from prosthesis_sim.plant import PlantConfig
+finger = PlantConfig().finger
+digest = hashlib.sha256()
+for name in ("rigid_padded", "soft_foam", "rigid"):
+    side = FingerSide(finger, object_preset(name))
+    x_end = side.kinematics.rod_displacement(finger.initial_angles[0] + 0.6) + 0.003
+    for k in range(700):
+        x = min(k * 1e-3 * 0.004, x_end)
+        s = side.advance(1e-3, x, 0.004 if x < x_end else 0.0)
+        digest.update(struct.pack("5d?", s.normal_force, s.tangential_force, s.positions[0], s.velocities[1],
+                                  s.efforts[2], s.slipping))
+print(digest.hexdigest())
+"""
+
+
+def test_the_compiled_kernel_gives_the_bits_of_the_interpreted_one() -> None:
+    """Closing onto three objects (impact, squeeze past the friction cone, a viscoelastic pad): every state of the
+    numba-compiled RK4 kernel equals the interpreted one's bit for bit (no fastmath, no fused multiply-adds)."""
+    def digest(**env: str) -> str:
+        done = subprocess.run([sys.executable, "-c", GRASP_DIGEST], env={**os.environ, **env}, capture_output=True,
+                              text=True, timeout=300, check=True)
+        return done.stdout.strip()
+
+    assert digest() == digest(NUMBA_DISABLE_JIT="1")

@@ -40,16 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from prosthesis_sim.models.contact import (
-    ObjectParams,
-    bristle_update,
-    contact_normal,
-    contact_potential,
-    normal_force,
-    object_preset,
-    relaxation_rate,
-    tangential_force,
-)
+from prosthesis_sim.models import finger_kernel as kernel
+from prosthesis_sim.models.contact import ObjectParams, contact_potential, object_preset
+from prosthesis_sim.models.finger_kernel import kernel_constants
 from prosthesis_sim.models.kinematics import (
     RANGE_MARGIN,
     FingerKinematics,
@@ -378,124 +371,34 @@ def matched_substep(finger: FingerParams, obj: ObjectParams, table: tuple[int, l
 
 
 class _Kernel:
-    """The hot path: RK4 sub-steps on (q1, qd1, bristle, relaxed indentation) in plain floats.
+    """The hot path (:mod:`finger_kernel`, compiled): RK4 sub-steps on (q1, qd1, bristle, relaxed indentation).
 
     The q1-only terms come from :func:`pose_table` (the closed-form pose, tabulated), the contact from the
-    contact laws of contact.py.
+    contact laws of contact.py (``NUMBA_DISABLE_JIT=1`` runs the same functions interpreted).
     """
 
     def __init__(self, finger: FingerParams, obj: ObjectParams, kinematics: FingerKinematics,
                  table: tuple[int, list[tuple[float, ...]]]) -> None:
         rest_cell, rows = table
-        q10 = kinematics.q1_min
-        inv_step = 1.0 / TABLE_STEP
-        last = len(rows) - 1
-        k_rod, c_rod = finger.rod_stiffness, finger.rod_damping
-        v_fric = finger.friction_velocity
         mu0, mu1, mu2, mu3 = (*finger.joint_friction, 0.0, 0.0, 0.0)[:MAX_COUPLED + 1]
-        reach = obj.radius + finger.pad_radius
-        cylinder = obj.shape == "cylinder"
-        k_c, n_c, d_c = obj.contact_stiffness, obj.contact_exponent, obj.contact_damping
-        g_relax, tau_relax = obj.relaxation_fraction, obj.relaxation_time
-        mu, k_t, c_t = obj.friction_coefficient, obj.tangential_stiffness, obj.tangential_damping
-        q_min, q_max = kinematics.q1_min, kinematics.q1_max
-        sqrt, tanh = math.sqrt, math.tanh
+        k = kernel_constants((
+            kinematics.q1_min, 1.0 / TABLE_STEP, TABLE_STEP, finger.rod_stiffness, finger.rod_damping,
+            finger.friction_velocity, mu0, mu1, mu2, mu3, obj.radius + finger.pad_radius,
+            1.0 if obj.shape == "cylinder" else 0.0, obj.contact_stiffness, obj.contact_exponent,
+            obj.contact_damping, obj.relaxation_fraction, obj.relaxation_time, obj.friction_coefficient,
+            obj.tangential_stiffness, obj.tangential_damping, kinematics.q1_min, kinematics.q1_max))
+        cells = np.ascontiguousarray(np.array(rows, dtype=np.float64))
 
-        def evaluate(
-            tau: float,
-            q1: float,
-            w: float,
-            z: float,
-            relaxed: float,
-            x0: float,
-            vd: float,
-            center: tuple[float, float, float],
-            ovel: tuple[float, float, float],
-        ) -> Evaluation:
-            d = q1 - q10
-            i = int(d * inv_step + rest_cell)
-            i = 0 if i < 0 else (last if i > last else i)
-            t = d - (i - rest_cell) * TABLE_STEP
-            (s0, s1, s2, s3, l0, l1, l2, l3, m0, m1, m2, m3, dm0, dm1, dm2, dm3, p0, p1, p2, p3, b0, b1, b2, b3,
-             x0_, x1_, x2_, x3_, y0, y1, y2, y3, jx0, jx1, jx2, jx3, jy0, jy1, jy2, jy3, g0, g1, g2, g3,
-             a0, a1, a2, a3, e0, e1, e2, e3, f0, f1, f2, f3) = rows[i]
-            travel = s0 + t * (s1 + t * (s2 + t * s3))
-            lever = l0 + t * (l1 + t * (l2 + t * l3))
-            mass = m0 + t * (m1 + t * (m2 + t * m3))
-            dmass = dm0 + t * (dm1 + t * (dm2 + t * dm3))
-            rod = k_rod * (x0 + vd * tau - travel) + c_rod * (vd - lever * w)
-            force = (rod * lever + p0 + t * (p1 + t * (p2 + t * p3)) - (b0 + t * (b1 + t * (b2 + t * b3))) * w
-                     + g0 + t * (g1 + t * (g2 + t * g3)))
-            if mu0:
-                force -= mu0 * tanh(w / v_fric)
-            if mu1:
-                jac = a0 + t * (a1 + t * (a2 + t * a3))
-                force -= jac * mu1 * tanh(jac * w / v_fric)
-            if mu2:
-                jac = e0 + t * (e1 + t * (e2 + t * e3))
-                force -= jac * mu2 * tanh(jac * w / v_fric)
-            if mu3:
-                jac = f0 + t * (f1 + t * (f2 + t * f3))
-                force -= jac * mu3 * tanh(jac * w / v_fric)
-            ox, oy, oz = ovel
-            jx = jx0 + t * (jx1 + t * (jx2 + t * jx3))
-            jy = jy0 + t * (jy1 + t * (jy2 + t * jy3))
-            depth, nx, ny, nz = contact_normal(x0_ + t * (x1_ + t * (x2_ + t * x3_)) - center[0] - ox * tau,
-                                               y0 + t * (y1 + t * (y2 + t * y3)) - center[1] - oy * tau,
-                                               -center[2] - oz * tau, cylinder, reach)
-            vx = jx * w - ox  # pad velocity relative to the object
-            vy = jy * w - oy
-            th = sqrt(nx * nx + ny * ny)
-            tx, ty = (-ny / th, nx / th) if th > 0.0 else (1.0, 0.0)
-            fn = normal_force(k_c, n_c, d_c, g_relax, depth, -(nx * vx + ny * vy - nz * oz), relaxed)
-            ft = zdot = 0.0
-            if fn > 0.0:
-                zdot = tx * vx + ty * vy
-                ft = tangential_force(z, zdot, mu * fn, k_t, c_t)
-                force += (fn * nx + ft * tx) * jx + (fn * ny + ft * ty) * jy
-            rdot = relaxation_rate(g_relax, tau_relax, depth, relaxed) if g_relax else 0.0
-            return w, (force - 0.5 * dmass * w * w) / mass, zdot, rdot, fn, ft, rod, depth, nx, ny, nz, tx, ty
+        def evaluate(tau: float, q1: float, w: float, z: float, relaxed: float, x0: float, vd: float,
+                     center: tuple[float, float, float], ovel: tuple[float, float, float]) -> Evaluation:
+            result: Evaluation = kernel.evaluate(tau, q1, w, z, relaxed, x0, vd, center, ovel, cells, rest_cell, k)
+            return result
 
-        def integrate(
-            n_sub: int,
-            h: float,
-            y: tuple[float, float, float, float],
-            slipping: bool,
-            x0: float,
-            vd: float,
-            center: tuple[float, float, float],
-            ovel: tuple[float, float, float],
-        ) -> tuple[tuple[float, float, float, float], bool]:
-            q1, w, z, r = y
-            half = 0.5 * h
-            sixth = h / 6.0
-            for k in range(n_sub):
-                t0 = k * h
-                a1, b1, c1, d1 = evaluate(t0, q1, w, z, r, x0, vd, center, ovel)[:4]
-                a2, b2, c2, d2 = evaluate(t0 + half, q1 + half * a1, w + half * b1, z + half * c1, r + half * d1,
-                                          x0, vd, center, ovel)[:4]
-                a3, b3, c3, d3 = evaluate(t0 + half, q1 + half * a2, w + half * b2, z + half * c2, r + half * d2,
-                                          x0, vd, center, ovel)[:4]
-                a4, b4, c4, d4, fn = evaluate(t0 + h, q1 + h * a3, w + h * b3, z + h * c3, r + h * d3,
-                                              x0, vd, center, ovel)[:5]
-                q1 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                w += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-                z += sixth * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
-                r += sixth * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
-                if q1 < q_min:
-                    q1 = q_min
-                    if w < 0.0:
-                        w = 0.0
-                elif q1 > q_max:
-                    q1 = q_max
-                    if w > 0.0:
-                        w = 0.0
-                if fn > 0.0:
-                    z, slipping = bristle_update(z, mu * fn, k_t)
-                else:
-                    z = 0.0
-                    slipping = False
-            return (q1, w, z, r), slipping
+        def integrate(n_sub: int, h: float, y: tuple[float, float, float, float], slipping: bool, x0: float,
+                      vd: float, center: tuple[float, float, float], ovel: tuple[float, float, float],
+                      ) -> tuple[tuple[float, float, float, float], bool]:
+            state, slip = kernel.integrate(n_sub, h, y, slipping, x0, vd, center, ovel, cells, rest_cell, k)
+            return state, bool(slip)
 
         self.evaluate = evaluate
         self.integrate = integrate

@@ -1,0 +1,147 @@
+"""The finger's hot path compiled with numba: RK4 sub-steps on ``(q1, qd1, bristle z, relaxed indentation r)``.
+
+The same arithmetic as the plain-float kernel it replaced, operation for operation (numba compiles IEEE 754
+double operations without reassociation or fused multiply-adds unless asked for ``fastmath``, and ``math``
+functions call the same libm), so a run gives the same bits compiled or interpreted:
+``test_finger.py::test_the_compiled_kernel_gives_the_bits_of_the_interpreted_one`` runs a grasp both ways
+(``NUMBA_DISABLE_JIT=1`` interprets), and the golden bags recorded with the interpreted kernel still pass bit for bit.
+Compiled once per machine: ``cache=True`` keeps the machine code in ``__pycache__`` beside this file (or numba's
+user cache where that is read-only), so a node process loads it in about 0.35 s instead of compiling it for
+about 1.8 s (measured on the 2-core machine of docs/benchmarks.md).
+
+``table`` is :func:`prosthesis_sim.models.finger.pose_table`'s rows as a 2-D array, ``k`` the constants of
+:func:`kernel_constants` (rod, friction, object, range), ``center`` and ``ovel`` the object's centre [m] and
+velocity [m/s].
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+from prosthesis_sim.models.contact import (
+    bristle_update,
+    contact_normal,
+    normal_force,
+    relaxation_rate,
+    tangential_force,
+)
+
+FloatArray = npt.NDArray[np.float64]
+Evaluation = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
+
+_contact_normal = numba.njit(cache=True)(contact_normal)
+_normal_force = numba.njit(cache=True)(normal_force)
+_relaxation_rate = numba.njit(cache=True)(relaxation_rate)
+_tangential_force = numba.njit(cache=True)(tangential_force)
+_bristle_update = numba.njit(cache=True)(bristle_update)
+
+#: indices into the constants array ``k``
+(Q10, INV_STEP, STEP, K_ROD, C_ROD, V_FRIC, MU0, MU1, MU2, MU3, REACH, CYLINDER, K_C, N_C, D_C, G_RELAX, TAU_RELAX,
+ MU, K_T, C_T, Q_MIN, Q_MAX) = range(22)
+
+
+def kernel_constants(values: Sequence[float]) -> FloatArray:
+    """The constants array of the kernel, in the order of the index names above."""
+    k = np.asarray(values, dtype=np.float64)
+    if k.shape != (22,):
+        raise ValueError(f"{k.shape}: the finger kernel takes 22 constants")
+    return k
+
+
+@numba.njit(cache=True)
+def evaluate(tau: float, q1: float, w: float, z: float, relaxed: float, x0: float, vd: float,
+             center: tuple[float, float, float], ovel: tuple[float, float, float], table: FloatArray,
+             rest_cell: int, k: FloatArray) -> Evaluation:  # pragma: no cover - compiled
+    """Right-hand side ``(dq1, dw, dz, dr)`` and the contact terms ``(fn, ft, rod, depth, n, t)`` at a state."""
+    d = q1 - k[Q10]
+    i = int(d * k[INV_STEP] + rest_cell)
+    last = table.shape[0] - 1
+    i = 0 if i < 0 else (last if i > last else i)
+    t = d - (i - rest_cell) * k[STEP]
+    c = table[i]
+    travel = c[0] + t * (c[1] + t * (c[2] + t * c[3]))
+    lever = c[4] + t * (c[5] + t * (c[6] + t * c[7]))
+    mass = c[8] + t * (c[9] + t * (c[10] + t * c[11]))
+    dmass = c[12] + t * (c[13] + t * (c[14] + t * c[15]))
+    rod = k[K_ROD] * (x0 + vd * tau - travel) + k[C_ROD] * (vd - lever * w)
+    force = (rod * lever + c[16] + t * (c[17] + t * (c[18] + t * c[19]))
+             - (c[20] + t * (c[21] + t * (c[22] + t * c[23]))) * w
+             + c[40] + t * (c[41] + t * (c[42] + t * c[43])))
+    v_fric = k[V_FRIC]
+    if k[MU0]:
+        force -= k[MU0] * math.tanh(w / v_fric)
+    if k[MU1]:
+        jac = c[44] + t * (c[45] + t * (c[46] + t * c[47]))
+        force -= jac * k[MU1] * math.tanh(jac * w / v_fric)
+    if k[MU2]:
+        jac = c[48] + t * (c[49] + t * (c[50] + t * c[51]))
+        force -= jac * k[MU2] * math.tanh(jac * w / v_fric)
+    if k[MU3]:
+        jac = c[52] + t * (c[53] + t * (c[54] + t * c[55]))
+        force -= jac * k[MU3] * math.tanh(jac * w / v_fric)
+    ox, oy, oz = ovel
+    jx = c[32] + t * (c[33] + t * (c[34] + t * c[35]))
+    jy = c[36] + t * (c[37] + t * (c[38] + t * c[39]))
+    depth, nx, ny, nz = _contact_normal(c[24] + t * (c[25] + t * (c[26] + t * c[27])) - center[0] - ox * tau,
+                                        c[28] + t * (c[29] + t * (c[30] + t * c[31])) - center[1] - oy * tau,
+                                        -center[2] - oz * tau, k[CYLINDER] != 0.0, k[REACH])
+    vx = jx * w - ox  # pad velocity relative to the object
+    vy = jy * w - oy
+    th = math.sqrt(nx * nx + ny * ny)
+    if th > 0.0:
+        tx, ty = -ny / th, nx / th
+    else:
+        tx, ty = 1.0, 0.0
+    fn = _normal_force(k[K_C], k[N_C], k[D_C], k[G_RELAX], depth, -(nx * vx + ny * vy - nz * oz), relaxed)
+    ft = 0.0
+    zdot = 0.0
+    if fn > 0.0:
+        zdot = tx * vx + ty * vy
+        ft = _tangential_force(z, zdot, k[MU] * fn, k[K_T], k[C_T])
+        force += (fn * nx + ft * tx) * jx + (fn * ny + ft * ty) * jy
+    rdot = _relaxation_rate(k[G_RELAX], k[TAU_RELAX], depth, relaxed) if k[G_RELAX] else 0.0
+    return w, (force - 0.5 * dmass * w * w) / mass, zdot, rdot, fn, ft, rod, depth, nx, ny, nz, tx, ty
+
+
+@numba.njit(cache=True)
+def integrate(n_sub: int, h: float, y: tuple[float, float, float, float], slipping: bool, x0: float, vd: float,
+              center: tuple[float, float, float], ovel: tuple[float, float, float], table: FloatArray,
+              rest_cell: int, k: FloatArray
+              ) -> tuple[tuple[float, float, float, float], bool]:  # pragma: no cover - compiled
+    """``n_sub`` classical RK4 sub-steps of ``h``; then the joint stop clamp and the bristle's friction cone."""
+    q1, w, z, r = y
+    half = 0.5 * h
+    sixth = h / 6.0
+    q_min, q_max, mu, k_t = k[Q_MIN], k[Q_MAX], k[MU], k[K_T]
+    for j in range(n_sub):
+        t0 = j * h
+        e1 = evaluate(t0, q1, w, z, r, x0, vd, center, ovel, table, rest_cell, k)
+        e2 = evaluate(t0 + half, q1 + half * e1[0], w + half * e1[1], z + half * e1[2], r + half * e1[3],
+                      x0, vd, center, ovel, table, rest_cell, k)
+        e3 = evaluate(t0 + half, q1 + half * e2[0], w + half * e2[1], z + half * e2[2], r + half * e2[3],
+                      x0, vd, center, ovel, table, rest_cell, k)
+        e4 = evaluate(t0 + h, q1 + h * e3[0], w + h * e3[1], z + h * e3[2], r + h * e3[3],
+                      x0, vd, center, ovel, table, rest_cell, k)
+        q1 += sixth * (e1[0] + 2.0 * e2[0] + 2.0 * e3[0] + e4[0])
+        w += sixth * (e1[1] + 2.0 * e2[1] + 2.0 * e3[1] + e4[1])
+        z += sixth * (e1[2] + 2.0 * e2[2] + 2.0 * e3[2] + e4[2])
+        r += sixth * (e1[3] + 2.0 * e2[3] + 2.0 * e3[3] + e4[3])
+        if q1 < q_min:
+            q1 = q_min
+            if w < 0.0:
+                w = 0.0
+        elif q1 > q_max:
+            q1 = q_max
+            if w > 0.0:
+                w = 0.0
+        if e4[4] > 0.0:
+            z, slipping = _bristle_update(z, mu * e4[4], k_t)
+        else:
+            z = 0.0
+            slipping = False
+    return (q1, w, z, r), slipping
