@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 
 import pytest
 from hypothesis import given, settings
@@ -330,15 +333,17 @@ def test_shaft_torque_is_the_electromagnetic_torque_plus_detent_and_load(theta: 
        st.sampled_from(["averaged", "general"]))
 def test_kernel_rates_are_the_reference_ode(i_a: float, i_b: float, theta: float, omega: float, ref_a: float,
                                             ref_b: float, compensation: float, load: float, kernel: str) -> None:
-    from prosthesis_sim.models.stepper import _averaged_rates, _Coefficients, _general_rates, _Shaft
+    from prosthesis_sim.models.stepper import _Coefficients, _general_rates, _Shaft, averaged_constants, averaged_rates
 
     motor, driver = CLEAN
     motor = replace(motor, detent_torque=0.022, mutual_inductance=4e-4)
     driver = replace(driver, back_emf_compensation=compensation)
     shaft = _Shaft(motor, 1e-4, load, 0.0, 0.0, 0.0)  # no friction: the reference ODE slides only
     coef = _Coefficients.of(motor, driver)
-    rates = _averaged_rates(coef, shaft) if kernel == "averaged" else _general_rates(coef, shaft, None, "loop")
-    fast = rates(i_a, i_b, theta, omega, ref_a, ref_b)[:3]
+    if kernel == "averaged":  # the compiled hot path
+        fast = averaged_rates(averaged_constants(coef, shaft), i_a, i_b, theta, omega, ref_a, ref_b)[:3]
+    else:
+        fast = _general_rates(coef, shaft, None, "loop")(i_a, i_b, theta, omega, ref_a, ref_b)[:3]
     slow = rhs(0.0, [i_a, i_b, theta, omega], motor, driver, ref_a, ref_b, load)
     assert fast == pytest.approx([slow[0], slow[1], slow[3]], rel=1e-9, abs=1e-6), (
         "the integrator's hand-unrolled rates (regulator, clamp, back-EMF compensation, torque) are rhs()")
@@ -355,3 +360,34 @@ def test_parameters_replaced_in_place_take_effect_at_the_next_step() -> None:
     run(drive, 0.15, load=-load)
     assert math.sin(-drive.state.load_angle) == pytest.approx(math.sin(-before) / 0.75, rel=1e-3), (
         "the same load on a weaker magnet sits at a larger load angle: sin(delta) = tau/(Km I)")
+
+
+DRIVE_DIGEST = """
+import hashlib, struct
+from prosthesis_base.params import replace
+from prosthesis_sim.models.stepper import StepperDrive, stepper_preset
+motor, driver = stepper_preset("nema17_17hs4401")
+digest = hashlib.sha256()
+for microsteps in (1, 16):
+    drive = StepperDrive(motor, replace(driver, microsteps=microsteps))
+    drive.command(200 * motor.full_step)
+    for k in range(800):
+        if k == 600:
+            drive.set_enabled(False)  # the bridge opens: the interpreted freewheel kernel
+        s = drive.advance(1e-3, -0.05 if k < 400 else 0.02, 0.0 if k < 500 else 0.3)
+        digest.update(struct.pack("7d?", s.theta, s.omega, s.i_a, s.i_b, s.v_a, s.torque, s.friction_torque, s.stuck))
+    ledger = drive.energy
+    digest.update(struct.pack("4d", ledger.electrical_in, ledger.copper, ledger.viscous, ledger.coulomb))
+print(digest.hexdigest())
+"""
+
+
+def test_the_compiled_kernel_gives_the_bits_of_the_interpreted_one() -> None:
+    """A 200-step move under load, full and 1/16 steps, then the brake and the bridge opened: every state and the
+    energy ledger of the numba-compiled averaged kernel equal the interpreted one's bit for bit."""
+    def digest(**env: str) -> str:
+        done = subprocess.run([sys.executable, "-c", DRIVE_DIGEST], env={**os.environ, **env}, capture_output=True,
+                              text=True, timeout=300, check=True)
+        return done.stdout.strip()
+
+    assert digest() == digest(NUMBA_DISABLE_JIT="1")

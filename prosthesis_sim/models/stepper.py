@@ -60,8 +60,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import numpy.typing as npt
+from numba.extending import register_jitable
 
 from prosthesis_base.config import config_dir, node_params, read_params_file
 from prosthesis_base.errors import ConfigError
@@ -590,6 +592,10 @@ def static_friction(torque: float, cap_up: float, cap_down: float) -> float:
     return -torque
 
 
+_shaft_torque = numba.njit(cache=True)(shaft_torque)
+_static_friction = numba.njit(cache=True)(static_friction)
+
+
 def regulator_voltages(r: float, l_tau: float, m_tau: float, compensation: float, i_ref_a: float,
                        i_ref_b: float, i_a: float, i_b: float, e_a: float, e_b: float) -> tuple[float, float]:
     """The averaged current regulator's phase voltages before the supply clamp [V] (see :mod:`driver`).
@@ -825,7 +831,7 @@ class StepperDrive:
         self.state = self._make_state()
         return self.state
 
-    def _integrate(self, n: int, h: float, shaft: _Shaft, anchor: _Anchor | None, rates: Rates,
+    def _integrate(self, n: int, h: float, shaft: _Shaft, anchor: _Anchor | None, rates: Any,
                    substep: Substep) -> None:
         """``n`` sub-steps of ``h``: the step generator and micro-step table set the current references, ``substep``
         integrates ``rates`` over the sub-step, then the friction clamp may stop the rotor exactly."""
@@ -871,11 +877,11 @@ class StepperDrive:
         if anchor is not None:
             self.recurrent_error_bound = max(self.recurrent_error_bound, anchor.bound)
 
-    def _averaged(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Rates, Substep]:
+    def _averaged(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Any, Substep]:
         """Averaged current loop: the hot path's rates (direct sin/cos) or the general ones (recurrent)."""
         if anchor is not None:
             return _general_rates(self._coef, shaft, anchor, "loop"), _rk4_energy
-        return _averaged_rates(self._coef, shaft), _rk4_energy
+        return averaged_constants(self._coef, shaft), _rk4_averaged
 
     def _pwm(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Rates, Substep]:
         """PWM-resolved chopper: each period in up to three pieces of constant bridge voltages (RK4 steps of at
@@ -990,8 +996,9 @@ class StepperDrive:
 Rates = Callable[[float, float, float, float, float, float], tuple[float, float, float, float, float, float]]
 #: ``(i_a, i_b, theta, omega, electrical in, friction, load work, copper, viscous)`` after a sub-step
 Increment = tuple[float, float, float, float, float, float, float, float, float]
-#: ``substep(rates, i_a, i_b, theta, omega, i_ref_a, i_ref_b, h, R, D) -> Increment``
-Substep = Callable[[Rates, float, float, float, float, float, float, float, float, float], Increment]
+#: ``substep(rates, i_a, i_b, theta, omega, i_ref_a, i_ref_b, h, R, D) -> Increment`` (``rates``: a closure, or
+#: the constants array of the compiled averaged kernel)
+Substep = Callable[[Any, float, float, float, float, float, float, float, float, float], Increment]
 
 
 @dataclass(frozen=True)
@@ -1062,59 +1069,69 @@ class _Anchor:
         return self.s + self.c * dx, self.c - self.s * dx
 
 
-def _averaged_rates(coef: _Coefficients, shaft: _Shaft) -> Rates:
-    """The hot path: averaged current loop, direct sin/cos; ``in_a``, ``in_b`` are the current references.
+#: indices into the constants of :func:`averaged_constants`
+(_R, _L, _M, _KM, _NR, _D, _TD, _VS, _M_TAU, _G_SELF, _LEAK, _INV_J, _L_DET, _M_DET, _TL0, _KLOAD, _TH_S, _BAND,
+ _CAP_UP, _CAP_DOWN, _HAS_FRICTION) = range(21)
+
+
+def averaged_constants(coef: _Coefficients, shaft: _Shaft) -> FloatArray:
+    """What :func:`averaged_rates` reads, for one macro step: the drive's constants and the shaft's load and
+    friction."""
+    det = coef.L * coef.L - coef.M * coef.M
+    return np.array([coef.R, coef.L, coef.M, coef.km, coef.nr, coef.D, coef.td, coef.vs, coef.m_tau,
+                     coef.R + coef.l_tau, 1.0 - coef.compensation, 1.0 / coef.J, coef.L / det, coef.M / det,
+                     shaft.load, shaft.stiffness, shaft.theta_start, shaft.band, shaft.cap_up, shaft.cap_down,
+                     1.0 if shaft.has_friction else 0.0])
+
+
+@numba.njit(cache=True)
+def averaged_rates(k: FloatArray, ia: float, ib: float, th: float, om: float, ira: float, irb: float,
+                   ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
+    """The hot path (compiled): averaged current loop, direct sin/cos; ``ira``, ``irb`` are the current references,
+    ``k`` is :func:`averaged_constants`.
 
     :func:`regulator_voltages` rearranged: unclamped, ``u = v - R i - e = (R + L/tau)(i_ref - i) + (M/tau)(...)
     - (1 - c) e``, so the clamp only corrects ``u``.
     """
-    R, L, M, km, nr, D, td, vs, m_tau = coef.R, coef.L, coef.M, coef.km, coef.nr, coef.D, coef.td, coef.vs, coef.m_tau
-    g_self = R + coef.l_tau
-    leak = 1.0 - coef.compensation
-    inv_j = 1.0 / coef.J
-    l_det, m_det = L / (L * L - M * M), M / (L * L - M * M)
-    tl0, kload, th_s = shaft.load, shaft.stiffness, shaft.theta_start
-    band, cap_up, cap_down, has_friction = shaft.band, shaft.cap_up, shaft.cap_down, shaft.has_friction
-    sin, cos = math.sin, math.cos
-
-    def rates(ia: float, ib: float, th: float, om: float, ira: float, irb: float,
-              ) -> tuple[float, float, float, float, float, float]:
-        x = nr * th
-        s = sin(x)
-        c = cos(x)
-        kom = km * om
-        lom = leak * kom
-        da = ira - ia
-        db = irb - ib
-        ua = g_self * da + m_tau * db + lom * s
-        ub = g_self * db + m_tau * da - lom * c
-        va = ua + R * ia - kom * s
-        vb = ub + R * ib + kom * c
-        if va > vs:
-            ua += vs - va
-            va = vs
-        elif va < -vs:
-            ua -= vs + va
-            va = -vs
-        if vb > vs:
-            ub += vs - vb
-            vb = vs
-        elif vb < -vs:
-            ub -= vs + vb
-            vb = -vs
-        tl = tl0 - kload * (th - th_s)
-        tq = shaft_torque(km, td, ia, ib, s, c, tl) - D * om
-        if not has_friction:
-            tf = 0.0
-        elif om > band:
-            tf = -cap_up
-        elif om < -band:
-            tf = cap_down
-        else:
-            tf = static_friction(tq, cap_up, cap_down)
-        return l_det * ua - m_det * ub, l_det * ub - m_det * ua, (tq + tf) * inv_j, va * ia + vb * ib, -tf * om, tl * om
-
-    return rates
+    R, vs, km = k[_R], k[_VS], k[_KM]
+    g_self, m_tau = k[_G_SELF], k[_M_TAU]
+    x = k[_NR] * th
+    s = math.sin(x)
+    c = math.cos(x)
+    kom = km * om
+    lom = k[_LEAK] * kom
+    da = ira - ia
+    db = irb - ib
+    ua = g_self * da + m_tau * db + lom * s
+    ub = g_self * db + m_tau * da - lom * c
+    va = ua + R * ia - kom * s
+    vb = ub + R * ib + kom * c
+    if va > vs:
+        ua += vs - va
+        va = vs
+    elif va < -vs:
+        ua -= vs + va
+        va = -vs
+    if vb > vs:
+        ub += vs - vb
+        vb = vs
+    elif vb < -vs:
+        ub -= vs + vb
+        vb = -vs
+    tl = k[_TL0] - k[_KLOAD] * (th - k[_TH_S])
+    tq = _shaft_torque(km, k[_TD], ia, ib, s, c, tl) - k[_D] * om
+    band = k[_BAND]
+    if k[_HAS_FRICTION] == 0.0:
+        tf = 0.0
+    elif om > band:
+        tf = -k[_CAP_UP]
+    elif om < -band:
+        tf = k[_CAP_DOWN]
+    else:
+        tf = _static_friction(tq, k[_CAP_UP], k[_CAP_DOWN])
+    l_det, m_det = k[_L_DET], k[_M_DET]
+    return (l_det * ua - m_det * ub, l_det * ub - m_det * ua, (tq + tf) * k[_INV_J], va * ia + vb * ib, -tf * om,
+            tl * om)
 
 
 def _general_rates(coef: _Coefficients, shaft: _Shaft, anchor: _Anchor | None, source: str = "fixed",
@@ -1170,18 +1187,20 @@ def _general_rates(coef: _Coefficients, shaft: _Shaft, anchor: _Anchor | None, s
     return rates
 
 
-def _rk4_energy(rates: Rates, ia: float, ib: float, th: float, om: float, in_a: float, in_b: float, h: float,
+@register_jitable(inline="always")  # plain Python when called from Python; inlined into compiled callers
+def _rk4_stages(rates: Any, k: Any, ia: float, ib: float, th: float, om: float, in_a: float, in_b: float, h: float,
                 r: float, d: float) -> Increment:
-    """One classical RK4 step of ``rates`` (inputs held) and the energy increments over it with the same stage
-    weights (copper ``r i^2``, viscous ``d omega^2``)."""
-    a1, b1, w1, p1, q1, l1 = rates(ia, ib, th, om, in_a, in_b)
+    """One classical RK4 step of ``rates(k, ...)`` (inputs held) and the energy increments over it with the same
+    stage weights (copper ``r i^2``, viscous ``d omega^2``); interpreted (:func:`_rk4_energy`) or compiled
+    (:func:`_rk4_averaged`)."""
+    a1, b1, w1, p1, q1, l1 = rates(k, ia, ib, th, om, in_a, in_b)
     h2 = 0.5 * h
     ia2, ib2, om2 = ia + h2 * a1, ib + h2 * b1, om + h2 * w1
-    a2, b2, w2, p2, q2, l2 = rates(ia2, ib2, th + h2 * om, om2, in_a, in_b)
+    a2, b2, w2, p2, q2, l2 = rates(k, ia2, ib2, th + h2 * om, om2, in_a, in_b)
     ia3, ib3, om3 = ia + h2 * a2, ib + h2 * b2, om + h2 * w2
-    a3, b3, w3, p3, q3, l3 = rates(ia3, ib3, th + h2 * om2, om3, in_a, in_b)
+    a3, b3, w3, p3, q3, l3 = rates(k, ia3, ib3, th + h2 * om2, om3, in_a, in_b)
     ia4, ib4, om4 = ia + h * a3, ib + h * b3, om + h * w3
-    a4, b4, w4, p4, q4, l4 = rates(ia4, ib4, th + h * om3, om4, in_a, in_b)
+    a4, b4, w4, p4, q4, l4 = rates(k, ia4, ib4, th + h * om3, om4, in_a, in_b)
     h6 = h / 6.0
     copper = h6 * r * (ia * ia + ib * ib + 2.0 * (ia2 * ia2 + ib2 * ib2 + ia3 * ia3 + ib3 * ib3)
                        + ia4 * ia4 + ib4 * ib4)
@@ -1190,6 +1209,24 @@ def _rk4_energy(rates: Rates, ia: float, ib: float, th: float, om: float, in_a: 
             th + h6 * (om + 2.0 * (om2 + om3) + om4), om + h6 * (w1 + 2.0 * (w2 + w3) + w4),
             h6 * (p1 + 2.0 * (p2 + p3) + p4), h6 * (q1 + 2.0 * (q2 + q3) + q4), h6 * (l1 + 2.0 * (l2 + l3) + l4),
             copper, viscous)
+
+
+def _apply(rates: Rates, ia: float, ib: float, th: float, om: float, in_a: float, in_b: float,
+           ) -> tuple[float, float, float, float, float, float]:
+    return rates(ia, ib, th, om, in_a, in_b)
+
+
+def _rk4_energy(rates: Rates, ia: float, ib: float, th: float, om: float, in_a: float, in_b: float, h: float,
+                r: float, d: float) -> Increment:
+    """:func:`_rk4_stages` of a rates closure (the general kernels), interpreted."""
+    return _rk4_stages(_apply, rates, ia, ib, th, om, in_a, in_b, h, r, d)
+
+
+@numba.njit("UniTuple(f8, 9)(f8[::1], f8, f8, f8, f8, f8, f8, f8, f8, f8)", cache=True)  # ints convert: one build
+def _rk4_averaged(k: FloatArray, ia: float, ib: float, th: float, om: float, ira: float, irb: float, h: float,
+                  r: float, d: float) -> Increment:  # pragma: no cover - compiled
+    """:func:`_rk4_stages` of :func:`averaged_rates`, compiled: the same bits as interpreted (no fastmath)."""
+    return _rk4_stages(averaged_rates, k, ia, ib, th, om, ira, irb, h, r, d)
 
 
 def _holds(coef: _Coefficients, shaft: _Shaft, ia: float, ib: float, th: float) -> bool:
