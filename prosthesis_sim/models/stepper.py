@@ -35,7 +35,8 @@ at once; the current loop's lag ``tau`` smooths that out), so the continuous ODE
 sub-step boundaries; :func:`reference_trajectory` integrates exactly that ODE (:func:`rhs`) with
 ``solve_ivp(method="Radau", rtol=1e-10)`` segment by segment from a recorded run: with the 17HS4401 preset at
 60 rad/s under a -0.05 N*m load the rotor angle stays within 1e-4 rad of it over a 200-full-step move
-(``test_stepper_accuracy``). Cost: about 80-90 us CPU per 1 ms macro step (``prosthesis bench``, docs/fidelity.md).
+(``test_stepper_accuracy``). Cost: 42 us CPU per 1 ms macro step at 70 rad/s, the averaged sub-step compiled
+with numba (:func:`_rk4_averaged`, the interpreted bits; ``prosthesis bench --only plant``, docs/benchmarks.md).
 ``chopper = "pwm"`` integrates each PWM period in up to three constant-voltage segments (RK4 steps of at most
 ``substep``).
 
