@@ -1070,6 +1070,16 @@ class _Anchor:
         return self.s + self.c * dx, self.c - self.s * dx
 
 
+@numba.njit(cache=True)
+def _supply_clamped(u: float, v: float, vs: float) -> tuple[float, float]:  # pragma: no cover - compiled
+    """A phase's voltage ``v`` clamped to the supply ``+-vs``, and ``u = v - R i - e`` corrected by as much."""
+    if v > vs:
+        return u + (vs - v), vs
+    if v < -vs:
+        return u - (vs + v), -vs
+    return u, v
+
+
 #: indices into the constants of :func:`averaged_constants`
 (_R, _L, _M, _KM, _NR, _D, _TD, _VS, _M_TAU, _G_SELF, _LEAK, _INV_J, _L_DET, _M_DET, _TL0, _KLOAD, _TH_S, _BAND,
  _CAP_UP, _CAP_DOWN, _HAS_FRICTION) = range(21)
@@ -1107,18 +1117,8 @@ def averaged_rates(k: FloatArray, ia: float, ib: float, th: float, om: float, ir
     ub = g_self * db + m_tau * da - lom * c
     va = ua + R * ia - kom * s
     vb = ub + R * ib + kom * c
-    if va > vs:
-        ua += vs - va
-        va = vs
-    elif va < -vs:
-        ua -= vs + va
-        va = -vs
-    if vb > vs:
-        ub += vs - vb
-        vb = vs
-    elif vb < -vs:
-        ub -= vs + vb
-        vb = -vs
+    ua, va = _supply_clamped(ua, va, vs)
+    ub, vb = _supply_clamped(ub, vb, vs)
     tl = k[_TL0] - k[_KLOAD] * (th - k[_TH_S])
     tq = _shaft_torque(km, k[_TD], ia, ib, s, c, tl) - k[_D] * om
     band = k[_BAND]
