@@ -11,10 +11,10 @@ message reaches a subscription *of the same process*:
   trip;
 - the message also goes to DDS when, and only when, some subscription outside the registry is matched (another
   process, a node not made with :func:`intra_process`, ``ros2 topic echo``): ``get_subscription_count()``
-  beyond the local ones. The local subscriptions then receive the DDS copy too and drop it: rclcpp recognises it
-  by the publisher's GID, which rclpy's message info does not carry, so each local subscription compares a DDS
-  message with the copies it was handed in memory and is still owed by DDS (content equality; a stamped message
-  carries its step's time);
+  beyond the local ones, asked of DDS at most every :data:`MATCH_REFRESH_S`. The local subscriptions then
+  receive the DDS copy too and drop it: rclcpp recognises it by the publisher's GID, which rclpy's message info
+  does not carry, so each local subscription compares a DDS message with the copies it was handed in memory and
+  is still owed by DDS (content equality; a stamped message carries its step's time);
 - deliveries never run inside ``publish`` (a node's step would run inside its neighbour's, half done): they are
   queued and handed over by a one-shot steady timer, in publish order, one wave at a time (what was queued when the
   wave began); one wake-up hands over waves for up to :data:`WAVES_BUDGET_S`, then the executor runs its timers,
@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import math
 import time
 from collections import deque
 from collections.abc import Callable
@@ -54,6 +55,11 @@ WAKE_PERIOD_S = 1e-6
 WAVES_BUDGET_S = 2e-3
 """How long [s] one wake-up hands over waves before it lets the executor run its timers, services and DDS messages
 (the stop request, ``ros2 param set`` and messages from other processes wait at most this long)."""
+MATCH_REFRESH_S = 0.01
+"""How long [s] a publisher's count of matched DDS subscriptions is reused before it asks DDS again (the question
+costs about 2 us, a tenth of what the rest of a step's publish costs). A subscriber outside the process that matches
+meanwhile gets the messages from at most this much later, as if discovery had taken that much longer: a lockstep
+participant loses nothing, since it acknowledges t_0 only once it has every input, and t_0 repeats every 20 ms."""
 ECHOES_KEPT = 64
 """DDS copies a local subscription waits for at least (beyond its depth they were dropped by its DDS history)."""
 
@@ -168,6 +174,15 @@ class IntraPublisher(Publisher):
         super().__init__(*args, **kwargs)
         self.local: list[LocalSubscription] = []
         self.registry: IntraProcess | None = None
+        self._dds_count = 0
+        self._counted_at = -math.inf
+
+    def dds_subscription_count(self) -> int:
+        """``get_subscription_count()``, asked of DDS at most every :data:`MATCH_REFRESH_S`."""
+        now = time.monotonic()
+        if now - self._counted_at >= MATCH_REFRESH_S:
+            self._dds_count, self._counted_at = self.get_subscription_count(), now
+        return self._dds_count
 
     def publish(self, msg: Any) -> None:
         local, registry = self.local, self.registry
@@ -175,7 +190,7 @@ class IntraPublisher(Publisher):
             super().publish(msg)
             return
         # someone outside the registry listens (a VOLATILE writer keeps nothing for a reader that matches later)
-        to_dds = self.get_subscription_count() > len(local)
+        to_dds = self.dds_subscription_count() > len(local)
         if not local:
             if to_dds:
                 super().publish(msg)

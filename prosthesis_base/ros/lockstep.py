@@ -107,7 +107,7 @@ CLOCK_SKEW_S = 0.5
 
 
 def stamp_to_ns(stamp: TimeMsg) -> int:
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    return stamp.sec * NS_PER_S + stamp.nanosec  # type: ignore[no-any-return]
 
 
 def ns_to_stamp(t_ns: int) -> TimeMsg:

@@ -97,8 +97,9 @@ def wrench(frame_id: str) -> WrenchStamped:
 
 
 def finite(*values: float) -> bool:
-    """True when every value is a finite number."""
-    return all(math.isfinite(v) for v in values)
+    """True when every value is a finite number (a finite sum says so at once: an infinity or a NaN never sums to
+    a finite number; only a sum that overflows needs the values one by one)."""
+    return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
 
 
 # Plausibility bounds on inputs (docs/faults.md). A finite value beyond them is no state this finger can be in
@@ -117,6 +118,9 @@ MOTOR_SPEED_BOUND = 1e5
 def check_wrench(msg: WrenchStamped) -> str | None:
     """Rejection reason for a wrench with non-finite or implausibly large components, else None."""
     f, t = msg.wrench.force, msg.wrench.torque
+    if (abs(f.x) <= FORCE_BOUND and abs(f.y) <= FORCE_BOUND and abs(f.z) <= FORCE_BOUND and abs(t.x) <= TORQUE_BOUND
+            and abs(t.y) <= TORQUE_BOUND and abs(t.z) <= TORQUE_BOUND):
+        return None  # within the bounds (no comparison with a NaN holds): the common case, decided at once
     if not finite(f.x, f.y, f.z, t.x, t.y, t.z):
         return "non-finite wrench"
     if max(abs(f.x), abs(f.y), abs(f.z)) > FORCE_BOUND:
