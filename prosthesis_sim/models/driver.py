@@ -32,6 +32,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from numba.extending import register_jitable
+
 from prosthesis_base.params import param, positive, require, validate
 
 #: micro-step resolutions the driver accepts (A4988 up to 1/16, DRV8825 1/32)
@@ -124,40 +126,41 @@ class StepGenerator:
         return True
 
     def update(self, h: float) -> float:
-        """Advance the profile by ``h`` [s] and return the new commanded position [rad].
-
-        The discrete time-optimal (trapezoid or triangle) profile: the new velocity is the largest one toward the
-        target, within the speed limit and ``max_acceleration * h`` of the last, from which braking by
-        ``max_acceleration * h`` per step still stops exactly on the target (:func:`braking_speed`); the last step
-        lands on the target exactly. A target that can no longer be reached without overshoot (a new command
-        closer than the braking distance) is overshot at full deceleration and approached again.
-        """
-        error = self.target - self.position
-        direction = 1.0 if error >= 0.0 else -1.0
-        toward = direction * self.velocity  # current speed toward the target
-        dv = self.max_acceleration * h
-        distance = direction * error
-        cruise = min(self.speed_limit, toward + dv)
-        if distance > h * cruise * (1.0 + 0.5 * cruise / dv):  # beyond any braking distance from ``cruise``
-            new = max(cruise, toward - dv)
-            self.position += direction * new * h
-        else:
-            new = self._braking_step(distance, direction, toward, dv, h)
-        self.velocity = direction * new
+        """Advance the profile by ``h`` [s] and return the new commanded position [rad] (:func:`profile_step`)."""
+        self.position, self.velocity = profile_step(self.position, self.velocity, self.target, self.speed_limit,
+                                                    self.max_acceleration, h)
         return self.position
 
-    def _braking_step(self, distance: float, direction: float, toward: float, dv: float, h: float) -> float:
-        """Speed toward the target for this step near the braking curve; lands on the target when it can."""
-        reachable, lands = braking_speed(distance, dv, h)
-        wanted = min(reachable, self.speed_limit)
-        new = min(max(wanted, toward - dv), toward + dv)
-        if toward - dv > wanted and toward - dv - wanted <= _LANDING_TOLERANCE * dv:
-            new = wanted  # rounding only: the braking curve was followed exactly
-        if new == reachable and lands:
-            self.position = self.target
-        else:
-            self.position += direction * new * h
-        return new
+
+@register_jitable  # plain Python when called from Python; compiled into the stepper's compiled sub-step loop
+def profile_step(position: float, velocity: float, target: float, speed_limit: float, max_acceleration: float,
+                 h: float) -> tuple[float, float]:
+    """One step ``h`` [s] of the step generator: the new commanded position [rad] and velocity [rad/s].
+
+    The discrete time-optimal (trapezoid or triangle) profile: the new velocity is the largest one toward the
+    target, within the speed limit and ``max_acceleration * h`` of the last, from which braking by
+    ``max_acceleration * h`` per step still stops exactly on the target (:func:`braking_speed`); the last step
+    lands on the target exactly. A target that can no longer be reached without overshoot (a new command
+    closer than the braking distance) is overshot at full deceleration and approached again.
+    """
+    error = target - position
+    direction = 1.0 if error >= 0.0 else -1.0
+    toward = direction * velocity  # current speed toward the target
+    dv = max_acceleration * h
+    distance = direction * error
+    cruise = min(speed_limit, toward + dv)
+    if distance > h * cruise * (1.0 + 0.5 * cruise / dv):  # beyond any braking distance from ``cruise``
+        new = max(cruise, toward - dv)
+        return position + direction * new * h, direction * new
+    # near the braking curve: land on the target when this step can
+    reachable, lands = braking_speed(distance, dv, h)
+    wanted = min(reachable, speed_limit)
+    new = min(max(wanted, toward - dv), toward + dv)
+    if toward - dv > wanted and toward - dv - wanted <= _LANDING_TOLERANCE * dv:
+        new = wanted  # rounding only: the braking curve was followed exactly
+    if new == reachable and lands:
+        return target, direction * new
+    return position + direction * new * h, direction * new
 
 
 #: relative rounding (of ``max_acceleration * h``) accepted when following the braking curve
@@ -166,6 +169,7 @@ _LANDING_TOLERANCE = 1e-9
 _FAR = 1e30
 
 
+@register_jitable
 def braking_speed(distance: float, dv: float, h: float) -> tuple[float, bool]:
     """Largest speed ``v`` [rad/s] for this step from which a discrete braking ``v - dv, v - 2 dv, ...`` still
     stops within ``distance`` [rad], and whether this step then lands on it.

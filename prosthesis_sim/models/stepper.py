@@ -74,6 +74,7 @@ from prosthesis_sim.models.driver import (
     StepGenerator,
     current_references,
     microstep_angle,
+    profile_step,
 )
 from prosthesis_sim.models.recurrent import step_error_bound
 from prosthesis_sim.models.transmission import gear_friction
@@ -710,6 +711,7 @@ class StepperDrive:
         self._gen = StepGenerator(driver.max_speed, driver.max_acceleration, theta0)
         self._k = round(theta0 / self._theta_micro)
         self._table = _reference_table(driver)
+        self._table_array = np.array(self._table, dtype=np.float64)
         self._ira, self._irb = self._table[self._k % len(self._table)]
         self._t = 0.0
         self._ia, self._ib = self._ira, self._irb
@@ -746,6 +748,7 @@ class StepperDrive:
         gen.max_speed, gen.max_acceleration = driver.max_speed, driver.max_acceleration
         gen.speed_limit = min(gen.speed_limit, driver.max_speed)
         self._table = _reference_table(driver)
+        self._table_array = np.array(self._table, dtype=np.float64)
         self._k = round(gen.position / self._theta_micro)
         self._ira, self._irb = self._table[self._k % len(self._table)]
         stored_after = self.energy
@@ -826,6 +829,9 @@ class StepperDrive:
             self._vb = eb if self._open_b else -self._coef.vs * self._sign_b
         elif drv.chopper == "pwm":
             self._integrate(n, h, shaft, anchor, *self._pwm(shaft, anchor))
+        elif anchor is None and not self.record:
+            self._integrate_averaged(n, h, shaft)
+            self._va, self._vb = self._regulated_voltages(self._ira, self._irb, self._ia, self._ib, self._th, self._om)
         else:
             self._integrate(n, h, shaft, anchor, *self._averaged(shaft, anchor))
             self._va, self._vb = self._regulated_voltages(self._ira, self._irb, self._ia, self._ib, self._th, self._om)
@@ -877,6 +883,23 @@ class StepperDrive:
         self._book_friction(shaft, e_fr)
         if anchor is not None:
             self.recurrent_error_bound = max(self.recurrent_error_bound, anchor.bound)
+
+    def _integrate_averaged(self, n: int, h: float, shaft: _Shaft) -> None:
+        """:meth:`_integrate` of the averaged current loop's hot path (direct sin/cos, nothing recorded) in one
+        compiled call (:func:`_averaged_substeps`)."""
+        coef, gen = self._coef, self._gen
+        (self._ia, self._ib, self._th, self._om, self._t, gen.position, gen.velocity, self._k, self._ira, self._irb,
+         e_in, e_fr, e_load, e_cu, e_visc, self._stuck) = _averaged_substeps(
+            averaged_constants(coef, shaft), n, h, self._ia, self._ib, self._th, self._om, self._t, gen.position,
+            gen.velocity, gen.target, gen.speed_limit, gen.max_acceleration, self._k, self._ira, self._irb,
+            self._table_array, self._theta_micro, coef.R, coef.D, coef.J, coef.km, coef.td, coef.nr,
+            shaft.has_friction, shaft.band, shaft.load, shaft.stiffness, shaft.theta_start, shaft.cap_down,
+            shaft.cap_up)
+        self._e_in += e_in
+        self._e_cu += e_cu
+        self._e_visc += e_visc
+        self._e_load += e_load
+        self._book_friction(shaft, e_fr)
 
     def _averaged(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Any, Substep]:
         """Averaged current loop: the hot path's rates (direct sin/cos) or the general ones (recurrent)."""
@@ -1230,13 +1253,62 @@ def _rk4_averaged(k: FloatArray, ia: float, ib: float, th: float, om: float, ira
     return _rk4_stages(averaged_rates, k, ia, ib, th, om, ira, irb, h, r, d)
 
 
+
 def _holds(coef: _Coefficients, shaft: _Shaft, ia: float, ib: float, th: float) -> bool:
+    """Whether friction can hold a rotor at rest at ``th`` (:func:`_holds_at` of the step's shaft)."""
+    return _holds_at(coef.km, coef.td, coef.nr, ia, ib, th, shaft.load, shaft.stiffness, shaft.theta_start,
+                     shaft.cap_down, shaft.cap_up)
+
+
+@register_jitable
+def _holds_at(km: float, td: float, nr: float, ia: float, ib: float, th: float, load: float, stiffness: float,
+              theta_start: float, cap_down: float, cap_up: float) -> bool:
     """Whether friction can hold a rotor at rest at ``th``: the rest of the shaft torque (:func:`shaft_torque`
-    with the step's load) lies within the capacities."""
-    x = coef.nr * th
-    torque = shaft_torque(coef.km, coef.td, ia, ib, math.sin(x), math.cos(x),
-                          shaft.load - shaft.stiffness * (th - shaft.theta_start))
-    return -shaft.cap_down <= torque <= shaft.cap_up
+    with the step's load ``load - stiffness (th - theta_start)``) lies within the capacities."""
+    x = nr * th
+    torque = _shaft_torque(km, td, ia, ib, math.sin(x), math.cos(x), load - stiffness * (th - theta_start))
+    return -cap_down <= torque <= cap_up
+
+
+#: what :func:`_averaged_substeps` returns: ia, ib, th, om, t, the generator's position and velocity, the
+#: micro-step index and its references, the energies (in, friction, load, copper, viscous) and whether it stuck
+AveragedEnd = tuple[float, float, float, float, float, float, float, int, float, float, float, float, float, float,
+                    float, bool]
+
+
+@numba.njit("Tuple((f8, f8, f8, f8, f8, f8, f8, i8, f8, f8, f8, f8, f8, f8, f8, b1))"
+            "(f8[::1], i8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, i8, f8, f8, f8[:, ::1], f8,"
+            " f8, f8, f8, f8, f8, f8, b1, f8, f8, f8, f8, f8, f8)", cache=True)
+def _averaged_substeps(k: FloatArray, n: int, h: float, ia: float, ib: float, th: float, om: float, t: float,
+                       position: float, velocity: float, target: float, speed_limit: float, max_acceleration: float,
+                       k_cur: int, ira: float, irb: float, table: FloatArray, micro: float, resistance: float,
+                       viscous: float, inertia: float, km: float, td: float, nr: float, has_friction: bool,
+                       band: float, load: float, stiffness: float, theta_start: float, cap_down: float,
+                       cap_up: float) -> AveragedEnd:  # pragma: no cover - compiled
+    """:meth:`StepperDrive._integrate` of the averaged current loop, compiled as one call: the same sub-steps in
+    the same order (step generator, micro-step references, :func:`_rk4_averaged`'s stages, the friction clamp),
+    hence the same bits (no fastmath; ``test_stepper`` runs both loops and the interpreted one)."""
+    e_in = e_fr = e_load = e_cu = e_visc = 0.0
+    stuck = False
+    n_table = table.shape[0]
+    for _ in range(n):
+        if velocity != 0.0 or position != target:
+            position, velocity = profile_step(position, velocity, target, speed_limit, max_acceleration, h)
+            index = round(position / micro)
+            if index != k_cur:
+                k_cur = index
+                ira, irb = table[index % n_table, 0], table[index % n_table, 1]
+        om_start = om
+        ia, ib, th, om, p, q, w, c, v = _rk4_stages(averaged_rates, k, ia, ib, th, om, ira, irb, h, resistance,
+                                                    viscous)
+        e_in, e_fr, e_load, e_cu, e_visc = e_in + p, e_fr + q, e_load + w, e_cu + c, e_visc + v
+        stuck = has_friction and (om == 0.0 or om * om_start < 0.0 or -band <= om <= band) and _holds_at(
+            km, td, nr, ia, ib, th, load, stiffness, theta_start, cap_down, cap_up)
+        if stuck:
+            e_fr += 0.5 * inertia * om * om
+            om = 0.0
+        t += h
+    return ia, ib, th, om, t, position, velocity, k_cur, ira, irb, e_in, e_fr, e_load, e_cu, e_visc, stuck
 
 
 def _pwm_pieces(v_a: float, v_b: float, supply: float, h: float) -> list[tuple[float, float, float]]:
