@@ -43,6 +43,7 @@ from enum import Enum
 from numbers import Real
 
 from prosthesis_base.params import param, positive, require, validate
+from prosthesis_base.records import record
 from prosthesis_control.force_law import StiffnessEstimator, back_off_angle, squeeze_rate
 from prosthesis_control.stall import StallMonitor
 
@@ -208,7 +209,7 @@ class GraspParams:
         return self.brake_released_fraction * self.brake_nominal_torque
 
 
-@dataclass(frozen=True)
+@record
 class GraspInputs:
     """What the controller sees at one step (all SI; angles are motor rotor angles)."""
 
@@ -230,7 +231,7 @@ class GraspInputs:
     """Cumulative lost-step count of the driver."""
 
 
-@dataclass(frozen=True)
+@record
 class GraspDiagnostics:
     """Event counters since construction or :meth:`GraspController.reset` (REP 107 key-values)."""
 
@@ -250,7 +251,7 @@ class GraspDiagnostics:
     faults: int = 0
 
 
-@dataclass(frozen=True)
+@record
 class GraspCommand:
     """What the controller commands at one step."""
 

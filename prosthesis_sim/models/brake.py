@@ -45,6 +45,7 @@ from decimal import ROUND_HALF_UP, Decimal
 
 from prosthesis_base.errors import ProsthesisError
 from prosthesis_base.params import param, positive, require, validate
+from prosthesis_base.records import record
 
 #: The paper's constant ``π·p·f/3`` [N/m²] that reproduces Table 2 exactly (back-computed, REFERENCE.md §2).
 TABLE2_PRESSURE_FRICTION = 3.0e5
@@ -339,7 +340,7 @@ class BrakeParams:
 # --------------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@record
 class BrakeState:
     """What the brake is doing at ``time``."""
 

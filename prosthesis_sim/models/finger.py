@@ -35,11 +35,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from prosthesis_base.records import record
 from prosthesis_sim.models import finger_kernel as kernel
 from prosthesis_sim.models.contact import ObjectParams, contact_potential, object_preset
 from prosthesis_sim.models.finger_kernel import kernel_constants
@@ -60,7 +60,7 @@ __all__ = ["FingerParams", "FingerSide", "FingerState", "ObjectParams", "object_
 Evaluation = tuple[float, float, float, float, float, float, float, float, float, float, float, float, float]
 
 
-@dataclass(frozen=True)
+@record
 class FingerState:
     """Finger-side outputs at the end of a macro step (SI units, palm frame).
 

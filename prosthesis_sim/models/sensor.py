@@ -28,6 +28,7 @@ import numpy as np
 
 from prosthesis_base.errors import ProsthesisError
 from prosthesis_base.params import param, positive, require, validate
+from prosthesis_base.records import record
 
 #: Tolerance on sample instants, in sample periods (absorbs rounding of accumulated time steps).
 _INSTANT_TOLERANCE = 1e-6
@@ -73,7 +74,7 @@ class ForceSensorParams:
         )
 
 
-@dataclass(frozen=True)
+@record
 class SensorReading:
     """What the sensor reports."""
 

@@ -69,6 +69,7 @@ from numba.extending import register_jitable
 from prosthesis_base.config import config_dir, node_params, read_params_file
 from prosthesis_base.errors import ConfigError
 from prosthesis_base.params import from_mapping, param, positive, require, validate
+from prosthesis_base.records import record
 from prosthesis_sim.models.driver import (
     DriverParams,
     StepGenerator,
@@ -133,7 +134,7 @@ class StepperParams:
         return self.rotor_inertia + self.load_inertia
 
 
-@dataclass(frozen=True)
+@record
 class MotorState:
     """Motor and driver state at the end of a macro step (SI units, angles in rad)."""
 
