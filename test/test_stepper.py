@@ -366,9 +366,10 @@ DRIVE_DIGEST = """
 import hashlib, os, struct
 from prosthesis_base.params import replace
 from prosthesis_sim.models.stepper import StepperDrive, stepper_preset
-if os.environ.get("GENERAL_LOOP"):  # the averaged loop sub-step by sub-step in Python, as the other kernels run
+if os.environ.get("GENERAL_LOOP"):  # the averaged loop and a held open rotor sub-step by sub-step in Python
     StepperDrive._integrate_averaged = lambda self, n, h, shaft: self._integrate(n, h, shaft, None,
                                                                                  *self._averaged(shaft, None))
+    StepperDrive._held_open = lambda self, shaft: False
 motor, driver = stepper_preset("nema17_17hs4401")
 digest = hashlib.sha256()
 for microsteps in (1, 16):
@@ -388,7 +389,8 @@ print(digest.hexdigest())
 def test_the_compiled_kernel_gives_the_bits_of_the_interpreted_one() -> None:
     """A 200-step move under load, full and 1/16 steps, then the brake and the bridge opened: every state and the
     energy ledger of the numba-compiled averaged loop equal, bit for bit, those of the same loop interpreted and of
-    the general sub-step loop the other kernels run (in Python, around the compiled RK4 step)."""
+    the general sub-step loop the other kernels run (in Python, around the compiled RK4 step); so do those of the
+    shortcut for a rotor held with the bridge open (the last 200 steps)."""
     def digest(**env: str) -> str:
         done = subprocess.run([sys.executable, "-c", DRIVE_DIGEST], env={**os.environ, **env}, capture_output=True,
                               text=True, timeout=300, check=True)

@@ -556,6 +556,8 @@ class Participant:
         if self.mode != "lockstep":  # the newest message is used, whatever its stamp, unless it is from the future
             now = self.node.get_clock().now().nanoseconds
             return stamp_problem(t_ns, now, round(CLOCK_SKEW_S * NS_PER_S), None, "realtime")
+        if t_ns == self.tick:  # the common case, a neighbour's output for this very tick: never held nor stale
+            return None
         if self.tick is None or (t_ns > self.tick and t_ns - self.tick <= ANOTHER_CLOCK_S * NS_PER_S):
             return HOLD
         return stamp_problem(t_ns, self.tick, 0, self._stale_ns, "lockstep")

@@ -823,7 +823,10 @@ class StepperDrive:
             self._coef_of, self._coef = (self.motor, drv), _Coefficients.of(self.motor, drv)
         shaft = _Shaft(self.motor, h, load_torque, load_stiffness, self._th, brake_torque)
         anchor = _Anchor() if drv.solver == "recurrent" else None
-        if not self._enabled:
+        if not self._enabled and self._held_open(shaft):
+            self._hold_open(n, h, shaft)
+            self._va, self._vb = self._back_emf()  # both phases open: the back-EMF (zero at rest)
+        elif not self._enabled:
             self._integrate(n, h, shaft, anchor, *self._freewheel(shaft, anchor))
             ea, eb = self._back_emf()
             self._va = ea if self._open_a else -self._coef.vs * self._sign_a
@@ -884,6 +887,32 @@ class StepperDrive:
         self._book_friction(shaft, e_fr)
         if anchor is not None:
             self.recurrent_error_bound = max(self.recurrent_error_bound, anchor.bound)
+
+    def _held_open(self, shaft: _Shaft) -> bool:
+        """The bridge is open, no phase carries current and friction holds the rotor at rest: every sub-step of
+        the freewheel kernel would leave the state as it is (nothing in it changes from one to the next)."""
+        return (self._open_a and self._open_b and self._om == 0.0 and shaft.has_friction and not self.record
+                and _holds(self._coef, shaft, self._ia, self._ib, self._th))
+
+    def _hold_open(self, n: int, h: float, shaft: _Shaft) -> None:
+        """:meth:`_integrate` of the freewheel kernel when :meth:`_held_open`: only the step generator (and the
+        micro-step it commands) and the time move, sub-step by sub-step as there; no energy flows."""
+        gen, micro, table, n_table = self._gen, self._theta_micro, self._table, len(self._table)
+        k_cur, ira, irb, t = self._k, self._ira, self._irb, self._t
+        for _ in range(n):
+            if gen.velocity != 0.0 or gen.position != gen.target:
+                k = round(gen.update(h) / micro)
+                if k != k_cur:
+                    k_cur = k
+                    ira, irb = table[k % n_table]
+            t += h
+        self._t, self._k, self._ira, self._irb = t, k_cur, ira, irb
+        self._om, self._stuck = 0.0, True
+        self._e_in += 0.0  # what the sub-steps add (a -0.0 total becomes +0.0 there too)
+        self._e_cu += 0.0
+        self._e_visc += 0.0
+        self._e_load += 0.0
+        self._book_friction(shaft, 0.0)
 
     def _integrate_averaged(self, n: int, h: float, shaft: _Shaft) -> None:
         """:meth:`_integrate` of the averaged current loop's hot path (direct sin/cos, nothing recorded) in one
