@@ -113,6 +113,13 @@ def _finite(values: Any) -> bool:
     return all(math.isfinite(v) for v in values)
 
 
+def test_finite_is_exact_where_the_sum_overflows_or_cancels() -> None:
+    from prosthesis_base.ros.shell import finite
+
+    assert finite(1e308, 1e308, -1e308) and finite() and finite(0.0, -0.0)
+    assert not finite(math.inf, -math.inf) and not finite(1.0, math.nan) and not finite(1e308, math.inf)
+
+
 @PROPERTY
 @given(msg=wrenches())
 def test_check_wrench_rule(msg: WrenchStamped) -> None:

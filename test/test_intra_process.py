@@ -139,6 +139,62 @@ def test_messages_between_nodes_of_one_process_are_handed_over_in_memory(pair: _
         "no subscriber outside the process: nothing went through DDS")
 
 
+def test_the_dds_subscription_count_is_asked_at_most_every_refresh_period(pair: _Pair, monkeypatch: Any) -> None:
+    """Publishing asks DDS who is matched at most every MATCH_REFRESH_S (the question costs as much as a tenth of
+    the publish), and afresh after ``recount`` (a participant's first step)."""
+    import itertools
+    import time
+
+    from prosthesis_base.ros.intra import MATCH_REFRESH_S, IntraPublisher, listened, recount
+
+    asked: list[float] = []
+    real = IntraPublisher.get_subscription_count
+
+    def counting(self: IntraPublisher) -> int:
+        asked.append(time.monotonic())
+        return real(self)
+
+    monkeypatch.setattr(IntraPublisher, "get_subscription_count", counting)
+    started = time.monotonic()
+    pair.publish(range(2000))
+    elapsed = time.monotonic() - started
+    assert 1 <= len(asked) <= 2 + elapsed / MATCH_REFRESH_S, f"{len(asked)} questions for 2,000 publishes"
+    assert all(b - a >= MATCH_REFRESH_S for a, b in itertools.pairwise(asked))
+    before = len(asked)
+    recount(pair.talker)
+    pair.publish(range(1))
+    assert len(asked) == before + 1, "recount: the next publish asks DDS"
+    assert listened(pair.pub), "a subscription in memory takes the talker's messages"
+
+
+def test_an_observation_topic_nobody_takes_is_not_listened(context: Any) -> None:
+    """``listened``: False for a topic with no subscriber in memory or on DDS, True once one is matched."""
+    from rclpy.node import Node
+    from std_msgs.msg import Float64
+
+    from prosthesis_base.ros.intra import listened, recount
+    from prosthesis_base.ros.lockstep import STATE_QOS
+
+    talker = intra_process(Node)("lonely_talker", context=context)
+    plain = Node("plain_talker", context=context)
+    observer = Node("observer", context=context)  # not made intra_process: DDS only, as another process
+    try:
+        intra_pub = talker.create_publisher(Float64, "observed_intra", STATE_QOS)
+        plain_pub = plain.create_publisher(Float64, "observed_plain", STATE_QOS)
+        assert not listened(intra_pub) and not listened(plain_pub), "nobody subscribes"
+        observer.create_subscription(Float64, "observed_intra", lambda m: None, STATE_QOS)
+        observer.create_subscription(Float64, "observed_plain", lambda m: None, STATE_QOS)
+
+        def heard() -> bool:
+            recount(talker)
+            return listened(intra_pub) and listened(plain_pub)
+
+        assert wait_for(heard, 10.0), "a subscriber DDS matched is heard on both kinds of publisher"
+    finally:
+        for node in (talker, plain, observer):
+            node.destroy_node()
+
+
 def test_a_subscriber_in_another_process_gets_every_message_and_the_local_one_each_once(pair: _Pair) -> None:
     """DDS carries the messages out of the process when someone outside listens; the local subscription drops
     the DDS copies of what it got in memory."""

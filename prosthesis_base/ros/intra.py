@@ -58,8 +58,9 @@ WAVES_BUDGET_S = 2e-3
 MATCH_REFRESH_S = 0.01
 """How long [s] a publisher's count of matched DDS subscriptions is reused before it asks DDS again (the question
 costs about 2 us, a tenth of what the rest of a step's publish costs). A subscriber outside the process that matches
-meanwhile gets the messages from at most this much later, as if discovery had taken that much longer: a lockstep
-participant loses nothing, since it acknowledges t_0 only once it has every input, and t_0 repeats every 20 ms."""
+meanwhile gets the messages from at most this much later, as if discovery had taken that much longer; a lockstep
+participant's first step asks afresh (:func:`recount`), so whoever matched during the start-up handshake gets
+every step."""
 ECHOES_KEPT = 64
 """DDS copies a local subscription waits for at least (beyond its depth they were dropped by its DDS history)."""
 
@@ -183,6 +184,10 @@ class IntraPublisher(Publisher):
         if now - self._counted_at >= MATCH_REFRESH_S:
             self._dds_count, self._counted_at = self.get_subscription_count(), now
         return self._dds_count
+
+    def recount(self) -> None:
+        """Ask DDS afresh at the next publish."""
+        self._counted_at = -math.inf
 
     def publish(self, msg: Any) -> None:
         local, registry = self.local, self.registry
@@ -340,6 +345,23 @@ class IntraProcess:
                 sub.received_in_memory += 1
                 self.delivered += 1
                 sub.callback(sub.inbox.popleft())
+
+
+def recount(node: Node) -> None:
+    """Each of ``node``'s publishers asks DDS afresh at its next publish (a lockstep participant's first step: a
+    subscriber that matched during the start-up handshake gets every step, as without the reuse)."""
+    for publisher in node.publishers:
+        if isinstance(publisher, IntraPublisher):
+            publisher.recount()
+
+
+def listened(publisher: Publisher) -> bool:
+    """Whether anyone takes ``publisher``'s messages: a subscription of this process handed them in memory, or one
+    DDS has matched (an :class:`IntraPublisher`'s count as it reuses it). A node may skip filling an observation-only
+    message nobody takes: no subscriber can tell."""
+    if isinstance(publisher, IntraPublisher) and publisher.registry is not None:
+        return bool(publisher.local) or publisher.dds_subscription_count() > 0
+    return bool(publisher.get_subscription_count() > 0)
 
 
 # --- nodes ----------------------------------------------------------------------------------------------------

@@ -67,7 +67,7 @@ from sensor_msgs.msg import TimeReference
 from std_msgs.msg import String
 
 from prosthesis_base.ros.guard import guarded
-from prosthesis_base.ros.intra import IntraProcessNode
+from prosthesis_base.ros.intra import IntraProcessNode, recount
 
 NS_PER_S = 1_000_000_000
 DONE_TOPIC = "/lockstep/done"
@@ -642,6 +642,7 @@ class Participant:
         if due and self.pending is None and self._finishing is None:
             if not self._started:
                 self._started = True
+                recount(self.node)
                 for inp in [*self.inputs, *self._progress()]:  # who publishes what, while all are there (_producers)
                     self._producers(inp)
             self.pending = self._latest_tick

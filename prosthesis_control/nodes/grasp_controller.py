@@ -22,6 +22,7 @@ from std_msgs.msg import Bool, Float64, String
 from prosthesis_base.params import specs
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.changes import StepBoundaryChanges
+from prosthesis_base.ros.intra import listened
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, EventPublisher, StampedInput, stamp_to_ns
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -38,6 +39,8 @@ from prosthesis_control.controller import ControllerChoice, SensorFullScale, mak
 from prosthesis_control.grasp import GraspCommand, GraspInputs, GraspParams, initial_grasp_inputs
 
 DRIVER = ["commanded", "load_angle", "lost_steps"]
+BOOLS = (Bool(data=False), Bool(data=True))
+"""The commands offered to an :class:`EventPublisher`, never changed: it keeps them to compare with the next."""
 
 
 def check_target(msg: Float64) -> str | None:
@@ -68,6 +71,7 @@ class GraspControllerNode(ShellNode):
         self.command_pub = self.create_publisher(JointState, "motor/command", STATE_QOS)
         self.state_pub = self.create_publisher(String, "grasp/state", STATE_QOS)
         self.target_pub = self.create_publisher(Float64, "grasp/target", STATE_QOS)
+        self.state_msg, self.target_msg = String(), Float64()
         self.enable_pub = EventPublisher(self, Bool, "motor/enable", consumer_progress=self.motor)
         self.brake_pub = EventPublisher(self, Bool, "brake/command", consumer_progress=self.brake)
         self.last: GraspCommand | None = None
@@ -115,9 +119,12 @@ class GraspControllerNode(ShellNode):
     def _publish(self, t_ns: int, cmd: GraspCommand) -> None:
         msg = fill_joint_state(self.command_msg, t_ns, [cmd.motor_target], [cmd.speed_limit], [0.0])
         self.command_pub.publish(msg)
-        self.state_pub.publish(String(data=cmd.state.value))
-        self.target_pub.publish(Float64(data=float(cmd.force_target)))
-        enable, brake = Bool(data=cmd.motor_enabled), Bool(data=cmd.brake_engaged)
+        self.state_msg.data = cmd.state.value  # filled in place: publish serializes (or copies) at once
+        self.state_pub.publish(self.state_msg)
+        if listened(self.target_pub):  # observation only: filled only for a subscriber
+            self.target_msg.data = float(cmd.force_target)
+            self.target_pub.publish(self.target_msg)
+        enable, brake = BOOLS[cmd.motor_enabled], BOOLS[cmd.brake_engaged]
         if self.shell.mode == "lockstep":  # changes reach the consumers exactly one step later
             self.enable_pub.offer(enable)
             self.brake_pub.offer(brake)

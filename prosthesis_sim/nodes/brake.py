@@ -21,7 +21,7 @@ from std_msgs.msg import Bool
 
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.changes import StepBoundaryChanges
-from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, ns_to_stamp
+from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, set_stamp
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
 from prosthesis_base.ros.shell import MOTOR_FRAME, ShellNode, wrench
@@ -65,7 +65,7 @@ class BrakeNode(ShellNode):
         self._publish(t_to)
 
     def _publish(self, t_ns: int) -> None:
-        self.state_msg.header.stamp = ns_to_stamp(t_ns)
+        set_stamp(self.state_msg.header.stamp, t_ns)
         self.state_msg.wrench.torque.z = float(self.brake.state.holding_torque)
         self.state_pub.publish(self.state_msg)
 

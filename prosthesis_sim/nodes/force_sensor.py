@@ -13,7 +13,7 @@ from geometry_msgs.msg import WrenchStamped
 
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.changes import StepBoundaryChanges
-from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
+from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, set_stamp
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
 from prosthesis_base.ros.shell import ShellNode, check_wrench, wrench
@@ -48,7 +48,7 @@ class ForceSensorNode(ShellNode):
         self._publish(t_to)
 
     def _publish(self, t_ns: int) -> None:
-        self.out.header.stamp = ns_to_stamp(t_ns)
+        set_stamp(self.out.header.stamp, t_ns)
         self.out.wrench.force.z = float(self.last.force)
         self.pub.publish(self.out)
 

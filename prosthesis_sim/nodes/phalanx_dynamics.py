@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.changes import StepBoundaryChanges
-from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, ns_to_stamp
+from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, StampedInput, set_stamp
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
 from prosthesis_base.ros.shell import (
@@ -70,11 +70,10 @@ class PhalanxDynamicsNode(ShellNode):
     def _publish(self, t_ns: int) -> None:
         s = self.finger.state
         self.joint_pub.publish(fill_joint_state(self.joint_msg, t_ns, s.positions, s.velocities, s.efforts))
-        stamp = ns_to_stamp(t_ns)
-        self.load_msg.header.stamp = stamp
+        set_stamp(self.load_msg.header.stamp, t_ns)
         self.load_msg.wrench.torque.z = float(s.motor_load_torque)
         self.load_pub.publish(self.load_msg)
-        self.contact_msg.header.stamp = stamp
+        set_stamp(self.contact_msg.header.stamp, t_ns)
         self.contact_msg.wrench.force.z = float(s.normal_force)
         self.contact_msg.wrench.force.x = float(s.tangential_force)
         self.contact_pub.publish(self.contact_msg)

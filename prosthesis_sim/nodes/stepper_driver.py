@@ -22,6 +22,7 @@ from std_msgs.msg import Bool
 from prosthesis_base.params import specs
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.changes import StepBoundaryChanges
+from prosthesis_base.ros.intra import listened
 from prosthesis_base.ros.lockstep import NS_PER_S, STATE_QOS, CommandInput, StampedInput
 from prosthesis_base.ros.parameters import declare
 from prosthesis_base.ros.runtime import run_node
@@ -105,8 +106,9 @@ class StepperDriverNode(ShellNode):
     def _publish(self, t_ns: int) -> None:
         s = self.drive.state
         self.joint_pub.publish(fill_joint_state(self.joint_msg, t_ns, [s.theta], [s.omega], [s.torque]))
-        self.phase_pub.publish(
-            fill_joint_state(self.phase_msg, t_ns, [s.i_a, s.i_b], [s.v_a, s.v_b], [s.e_a, s.e_b]))
+        if listened(self.phase_pub):  # observation only: filled only for a subscriber
+            self.phase_pub.publish(
+                fill_joint_state(self.phase_msg, t_ns, [s.i_a, s.i_b], [s.v_a, s.v_b], [s.e_a, s.e_b]))
         self.driver_pub.publish(fill_joint_state(
             self.driver_msg, t_ns, [s.commanded_angle, s.load_angle, float(s.lost_steps)], ZEROS3, ZEROS3))
 

@@ -39,6 +39,7 @@ from std_msgs.msg import String
 
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.guard import guarded
+from prosthesis_base.ros.intra import recount
 from prosthesis_base.ros.lockstep import (
     DONE_TOPIC,
     EXITED_TOPIC,
@@ -155,6 +156,7 @@ class SimClock(Node):
     def _advance(self) -> None:
         if not self.started:
             self.started = True
+            recount(self)  # whoever matched during the start-up handshake gets every tick
             self.get_logger().info(f"all {len(self.expected)} participants ready; stepping")
         if self.end_ns is not None and self.t_ns >= self.end_ns:
             if not self._finished_sent:  # every live participant finished the last step
