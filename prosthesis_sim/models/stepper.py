@@ -35,8 +35,10 @@ at once; the current loop's lag ``tau`` smooths that out), so the continuous ODE
 sub-step boundaries; :func:`reference_trajectory` integrates exactly that ODE (:func:`rhs`) with
 ``solve_ivp(method="Radau", rtol=1e-10)`` segment by segment from a recorded run: with the 17HS4401 preset at
 60 rad/s under a -0.05 N*m load the rotor angle stays within 1e-4 rad of it over a 200-full-step move
-(``test_stepper_accuracy``). Cost: 42 us CPU per 1 ms macro step at 70 rad/s, the averaged sub-step compiled
-with numba (:func:`_rk4_averaged`, the interpreted bits; ``prosthesis bench --only plant``, docs/benchmarks.md).
+(``test_stepper_accuracy``). Cost: 16-32 us CPU per 1 ms macro step at 70 rad/s, the averaged loop's sub-steps
+compiled with numba as one call (:func:`_averaged_substeps`, the bits of the general loop and of the interpreted
+one; ``prosthesis bench --only plant``, docs/benchmarks.md); a rotor held at rest with the bridge open skips
+the freewheel sub-steps, in which nothing changes (:meth:`StepperDrive._hold_open`).
 ``chopper = "pwm"`` integrates each PWM period in up to three constant-voltage segments (RK4 steps of at most
 ``substep``).
 
