@@ -854,15 +854,12 @@ class StepperDrive:
         stuck = self._stuck
         t = self._t
         band, has_friction, record = shaft.band, shaft.has_friction, self.record
-        gen, micro, table, n_table = self._gen, self._theta_micro, self._table, len(self._table)
+        gen = self._gen
         k_cur, ira, irb = self._k, self._ira, self._irb
         resistance, viscous, nr, inertia = coef.R, coef.D, coef.nr, coef.J
         for _ in range(n):
             if gen.velocity != 0.0 or gen.position != gen.target:
-                k = round(gen.update(h) / micro)
-                if k != k_cur:
-                    k_cur = k
-                    ira, irb = table[k % n_table]
+                k_cur, ira, irb = self._micro_step(h, k_cur, ira, irb)
             if record:
                 self.segments.append(Segment(t, t + h, ira, irb, shaft.load, shaft.stiffness, shaft.theta_start))
             om_start = om
@@ -882,11 +879,7 @@ class StepperDrive:
         self._k, self._ira, self._irb = k_cur, ira, irb
         self._ia, self._ib, self._th, self._om = ia, ib, th, om
         self._stuck = stuck
-        self._e_in += e_in
-        self._e_cu += e_cu
-        self._e_visc += e_visc
-        self._e_load += e_load
-        self._book_friction(shaft, e_fr)
+        self._book_energies(shaft, e_in, e_cu, e_visc, e_load, e_fr)
         if anchor is not None:
             self.recurrent_error_bound = max(self.recurrent_error_bound, anchor.bound)
 
@@ -899,22 +892,32 @@ class StepperDrive:
     def _hold_open(self, n: int, h: float, shaft: _Shaft) -> None:
         """:meth:`_integrate` of the freewheel kernel when :meth:`_held_open`: only the step generator (and the
         micro-step it commands) and the time move, sub-step by sub-step as there; no energy flows."""
-        gen, micro, table, n_table = self._gen, self._theta_micro, self._table, len(self._table)
+        gen = self._gen
         k_cur, ira, irb, t = self._k, self._ira, self._irb, self._t
         for _ in range(n):
             if gen.velocity != 0.0 or gen.position != gen.target:
-                k = round(gen.update(h) / micro)
-                if k != k_cur:
-                    k_cur = k
-                    ira, irb = table[k % n_table]
+                k_cur, ira, irb = self._micro_step(h, k_cur, ira, irb)
             t += h
         self._t, self._k, self._ira, self._irb = t, k_cur, ira, irb
         self._om, self._stuck = 0.0, True
-        self._e_in += 0.0  # what the sub-steps add (a -0.0 total becomes +0.0 there too)
-        self._e_cu += 0.0
-        self._e_visc += 0.0
-        self._e_load += 0.0
-        self._book_friction(shaft, 0.0)
+        self._book_energies(shaft, 0.0, 0.0, 0.0, 0.0, 0.0)  # the sub-steps' zeros (-0.0 + 0.0 is +0.0 there too)
+
+    def _micro_step(self, h: float, k_cur: int, ira: float, irb: float) -> tuple[int, float, float]:
+        """One sub-step of the moving step generator: the micro-step it commands and its current references."""
+        k = round(self._gen.update(h) / self._theta_micro)
+        if k == k_cur:
+            return k_cur, ira, irb
+        ira, irb = self._table[k % len(self._table)]
+        return k, ira, irb
+
+    def _book_energies(self, shaft: _Shaft, e_in: float, e_cu: float, e_visc: float, e_load: float,
+                       e_fr: float) -> None:
+        """Add a step's energies to the ledger (friction split by :meth:`_book_friction`)."""
+        self._e_in += e_in
+        self._e_cu += e_cu
+        self._e_visc += e_visc
+        self._e_load += e_load
+        self._book_friction(shaft, e_fr)
 
     def _integrate_averaged(self, n: int, h: float, shaft: _Shaft) -> None:
         """:meth:`_integrate` of the averaged current loop's hot path (direct sin/cos, nothing recorded) in one
@@ -927,11 +930,7 @@ class StepperDrive:
             self._table_array, self._theta_micro, coef.R, coef.D, coef.J, coef.km, coef.td, coef.nr,
             shaft.has_friction, shaft.band, shaft.load, shaft.stiffness, shaft.theta_start, shaft.cap_down,
             shaft.cap_up)
-        self._e_in += e_in
-        self._e_cu += e_cu
-        self._e_visc += e_visc
-        self._e_load += e_load
-        self._book_friction(shaft, e_fr)
+        self._book_energies(shaft, e_in, e_cu, e_visc, e_load, e_fr)
 
     def _averaged(self, shaft: _Shaft, anchor: _Anchor | None) -> tuple[Any, Substep]:
         """Averaged current loop: the hot path's rates (direct sin/cos) or the general ones (recurrent)."""
