@@ -713,8 +713,7 @@ class StepperDrive:
         self._theta_micro = microstep_angle(motor.rotor_teeth, driver.microsteps)
         self._gen = StepGenerator(driver.max_speed, driver.max_acceleration, theta0)
         self._k = round(theta0 / self._theta_micro)
-        self._table = _reference_table(driver)
-        self._table_array = np.array(self._table, dtype=np.float64)
+        self._set_table(driver)
         self._ira, self._irb = self._table[self._k % len(self._table)]
         self._t = 0.0
         self._ia, self._ib = self._ira, self._irb
@@ -750,8 +749,7 @@ class StepperDrive:
         gen = self._gen
         gen.max_speed, gen.max_acceleration = driver.max_speed, driver.max_acceleration
         gen.speed_limit = min(gen.speed_limit, driver.max_speed)
-        self._table = _reference_table(driver)
-        self._table_array = np.array(self._table, dtype=np.float64)
+        self._set_table(driver)
         self._k = round(gen.position / self._theta_micro)
         self._ira, self._irb = self._table[self._k % len(self._table)]
         stored_after = self.energy
@@ -759,6 +757,11 @@ class StepperDrive:
         self._mag0 += stored_after.magnetic - stored_before.magnetic
         self._det0 += stored_after.detent - stored_before.detent
         self.state = self._make_state()
+
+    def _set_table(self, driver: DriverParams) -> None:
+        """The micro-step current references: float pairs for the Python loops, an array for the compiled one."""
+        self._table = _reference_table(driver)
+        self._table_array = np.array(self._table, dtype=np.float64)
 
     # ----------------------------------------------------------------------------------------------- commands
     def command(self, target_angle: float, speed_limit: float | None = None) -> bool:
@@ -1282,7 +1285,6 @@ def _rk4_averaged(k: FloatArray, ia: float, ib: float, th: float, om: float, ira
                   r: float, d: float) -> Increment:  # pragma: no cover - compiled
     """:func:`_rk4_stages` of :func:`averaged_rates`, compiled: the same bits as interpreted (no fastmath)."""
     return _rk4_stages(averaged_rates, k, ia, ib, th, om, ira, irb, h, r, d)
-
 
 
 def _holds(coef: _Coefficients, shaft: _Shaft, ia: float, ib: float, th: float) -> bool:
