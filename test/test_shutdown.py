@@ -113,3 +113,25 @@ def test_ctrl_c_while_an_executable_is_still_importing_exits_0_without_a_traceba
         stop_process(proc)
     assert proc.returncode == 0, out
     assert not any(b in out for b in BROKEN), out
+
+
+HUNG_SHUTDOWN = """
+import os, signal, time
+from prosthesis_base.ros import runtime
+runtime.SHUTDOWN_TIMEOUT_S = 0.5
+runtime.install_stop_handlers()
+os.kill(os.getpid(), signal.SIGTERM)
+print("stopping", flush=True)
+time.sleep(60)  # a shutdown that never ends
+"""
+
+
+def test_a_shutdown_that_hangs_ends_with_every_stack_instead_of_an_orphan() -> None:
+    """After a stop signal a process has SHUTDOWN_TIMEOUT_S to end; then it prints every thread's stack and exits 1
+    (an orphan whose parent is gone would otherwise live on)."""
+    from prosthesis_base.ros.runtime import SHUTDOWN_TIMEOUT_S
+
+    assert SHUTDOWN_TIMEOUT_S < 10.0, "shorter than the bring-up's wait before SIGKILL"
+    done = subprocess.run([sys.executable, "-c", HUNG_SHUTDOWN], capture_output=True, text=True, timeout=30)
+    assert done.returncode == 1 and "stopping" in done.stdout
+    assert "Timeout" in done.stderr and 'File "<string>", line 8' in done.stderr, "the hung line's stack, on stderr"

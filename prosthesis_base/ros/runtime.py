@@ -20,6 +20,7 @@ nodes are destroyed and the context shut down in that order. A node ends the pro
 
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -48,6 +49,9 @@ DRAIN_S = 0.5
 QUIET_S = 0.02
 """After a stop and once nothing is in flight, an executor idle this long [s] has delivered everything queued."""
 STOP_WITH_PARENT = "PROSTHESIS_STOP_WITH_PARENT"
+SHUTDOWN_TIMEOUT_S = 8.0
+"""[s] after a stop signal: a process still alive then prints every thread's stack and exits with code 1 (shorter
+than the bring-up's 10 s before SIGKILL, so the stack reaches the log)."""
 """Environment variable: the process id of the launcher; a process started with it stops (as on SIGTERM) when that
 process dies. The launch files set it to the ``ros2 launch`` process: launch exits on SIGTERM without stopping its
 children (upstream behaviour, it warns of orphans), which would leave a lockstep graph running with nobody to
@@ -82,6 +86,9 @@ def stop_requested() -> bool:
 
 def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
     _stop.set()
+    # a shutdown that hangs (seen twice, realtime, under load: a node whose parent was gone stayed in a futex) ends
+    # the process with every thread's stack on stderr instead of leaving an orphan: C-level, so a held GIL is no bar
+    faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT_S, exit=True)
 
 
 def install_stop_handlers() -> None:
