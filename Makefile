@@ -22,9 +22,10 @@ $(STAMP): setup.py setup.cfg package.xml prosthesis_stack/registry.py
 demo: $(STAMP)
 	$(BIN)/prosthesis demo
 
-# Two workers: the graph tests one after the other on one, the ROS-free tests on the other (test/conftest.py).
+# Two workers: the graph tests one after the other on one, the ROS-free tests on the other (test/conftest.py);
+# the 25 slowest tests are listed at the end.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup --durations=25
 
 lint: $(STAMP)
 	$(BIN)/ruff check $(LAYERS) test

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -52,16 +53,47 @@ def leftover_processes(domain: int | None = None) -> list[int]:
 
 
 def kill_leftovers(domain: int | None = None) -> list[str]:
-    """SIGKILL what :func:`leftover_processes` finds; the command lines of what was killed."""
+    """SIGKILL what :func:`leftover_processes` finds; what each was doing (:func:`describe`) before it was killed."""
     killed = []
     for pid in leftover_processes(domain):
         try:
-            command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            what = describe(pid)
             os.kill(pid, signal.SIGKILL)
         except (OSError, ProcessLookupError):
             continue
-        killed.append(f"{pid}: {command.strip()}")
+        killed.append(what)
     return killed
+
+
+def stacks(pid: int) -> str:
+    """Every thread's stack of a live process, Python frames and native ones (py-spy, a test extra)."""
+    spy = shutil.which("py-spy") or str(Path(sys.executable).parent / "py-spy")
+    try:
+        dump = subprocess.run([spy, "dump", "--native", "--pid", str(pid)], capture_output=True,
+                              text=True, timeout=60, check=False)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"(no stacks: {exc})"
+    return dump.stdout + dump.stderr
+
+
+def describe(pid: int) -> str:
+    """A process for a failure message: command line, state, parent, its signals (was SIGTERM, bit 0x4000, left
+    pending, blocked or caught?), where each thread sleeps, and every thread's stack."""
+    status = dict(line.split(":\t", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                  if ":\t" in line)
+    command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace").strip()
+    lines = [f"{pid} state={status.get('State')} ppid={status.get('PPid')} {command}",
+             "  " + " ".join(f"{key}={status.get(key)}" for key in ("SigPnd", "ShdPnd", "SigBlk", "SigIgn", "SigCgt"))]
+    for task in sorted(Path(f"/proc/{pid}/task").iterdir()):
+        with contextlib.suppress(OSError):
+            lines.append(f"  thread {task.name} {(task / 'comm').read_text().strip()} {(task / 'wchan').read_text()}")
+    return "\n".join([*lines, stacks(pid)])
+
+
+def survivors(pids: list[int]) -> str:
+    """:func:`describe` of each of ``pids`` still alive ('' when none is): to tell a hung shutdown from a lost
+    signal."""
+    return "\n".join(describe(pid) for pid in pids if alive(pid))
 
 
 def release_ros_entities() -> None:
@@ -174,7 +206,8 @@ workers; every rerun is counted in the summary."""
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under ``pytest -n 2 --dist loadgroup`` (``make test``) every graph test runs on one worker, one graph at a
     time as in a serial run, while the other worker takes the ROS-free tests; graph tests get
-    :data:`GRAPH_RERUNS`."""
+    :data:`GRAPH_RERUNS`. (Two graph workers were tried: the machine is CPU-bound, 1.8 of its 2 cores busy, and
+    the suite took longer, with more reruns.)"""
     for item in items:
         if item.get_closest_marker("graph") is not None:
             item.add_marker(pytest.mark.xdist_group("graph"))
@@ -182,7 +215,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                 item.add_marker(pytest.mark.flaky(reruns=GRAPH_RERUNS))
 
 
-RERUN_REASON_LINES = 15
+RERUN_REASON_LINES = 40
 _rerun_reasons: list[tuple[str, str]] = []
 
 

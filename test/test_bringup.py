@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from conftest import alive, child_pids, stop_process, wait_for
+from conftest import child_pids, stop_process, survivors, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -119,7 +119,7 @@ def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path
     assert len(children) >= 6, "one process per node (5 finger nodes and sim_clock)"
     proc.send_signal(signal.SIGINT)
     assert proc.wait(30) == 0, "Ctrl-C is a normal stop"
-    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
+    assert not (left := survivors(children)), f"no node process outlives the bring-up:\n{left}"
 
 
 def test_bringup_fails_fast_on_an_impossible_parameter(ros_domain: int) -> None:

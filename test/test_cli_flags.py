@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import alive, child_pids, stop_process, wait_for
+from conftest import child_pids, stop_process, survivors, wait_for
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -501,7 +501,7 @@ def test_bringup_stops_every_child_on_sigterm(probe: Probe, procs: list[subproce
     _, err = stop(proc, signal.SIGTERM)
     assert proc.returncode == 0, f"SIGTERM is a normal stop: {err}"
     assert "Traceback" not in err, err
-    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
+    assert not (left := survivors(children)), f"no node process outlives the bring-up:\n{left}"
 
 
 def test_bringup_record_closes_a_bag_of_every_step_on_sigint(
@@ -516,7 +516,7 @@ def test_bringup_record_closes_a_bag_of_every_step_on_sigint(
     assert len(children) >= 7, "one process per node, the recorder too"
     out, err = stop(proc, signal.SIGINT)
     assert proc.returncode == 0, err
-    assert not [pid for pid in children if alive(pid)], "no node process outlives the bring-up"
+    assert not (left := survivors(children)), f"no node process outlives the bring-up:\n{left}"
     assert f"recording {bag}" in out, out
     assert (bag / "metadata.yaml").exists(), "the recorder closed the bag"
     with open_bag(bag) as reader:

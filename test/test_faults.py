@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 import rclpy
 from bringup_user import Bringup, Observer, bringup_and_observer
-from conftest import alive
+from conftest import survivors
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -258,7 +258,8 @@ def test_on_exit_shutdown_stops_everything_with_exit_code_1(ros_domain: int, tmp
     assert code == 1, code
     assert bringup.said(f"{BRAKE} exited (SIGKILL); policy shutdown: stopping every node"), bringup.lines
     assert bringup.said(f"{BRAKE}: exited 1 time(s) (SIGKILL)"), bringup.lines
-    assert not [pid for pid in children if pid is not None and alive(pid)], "a node outlived the bring-up"
+    left = survivors([pid for pid in children if pid is not None])
+    assert not left, f"a node outlived the bring-up:\n{left}"
 
 
 def observed(run: GraphRun) -> dict[str, dict[float, object]]:

@@ -25,7 +25,7 @@ from typing import Any
 
 import pytest
 import rclpy
-from conftest import alive, claimed_domain, wait_for
+from conftest import alive, claimed_domain, survivors, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.utilities import try_shutdown
@@ -212,18 +212,6 @@ def class_user(install: Path, ros2: Path, tmp_path_factory: pytest.TempPathFacto
     return User(install, ros2, tmp_path_factory.mktemp("user"))
 
 
-def survivors(pids: list[int]) -> list[str]:
-    """What is left of ``pids``: command line, state and parent of each, to tell a hung shutdown from a lost signal."""
-    out = []
-    for pid in (p for p in pids if alive(p)):
-        status = dict(line.split(":\t", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines()
-                      if ":\t" in line)
-        command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-        out.append(f"{pid} state={status.get('State')} ppid={status.get('PPid')} "
-                   f"wchan={Path(f'/proc/{pid}/wchan').read_text()} {command}")
-    return out
-
-
 def launched(user: User, *args: str) -> Iterator[Launched]:
     graph = Launched(user, *args)
     try:
@@ -365,39 +353,31 @@ class TestLockstepLaunchWithController:
 # -- ros2 launch: realtime, without the controller, in another namespace ---------------------------------------
 
 
-class TestRealtimePlantLaunch:
-    """``ros2 launch prosthesis_stack plant.launch.py mode:=realtime namespace:=/hand/index``: your controller."""
+def test_realtime_plant_launch_serves_your_controller_and_stops_with_the_launch(user: User) -> None:
+    """``ros2 launch prosthesis_stack plant.launch.py mode:=realtime namespace:=/hand/index``: your controller
+    grasps through it from a separate process, the diagnostics carry wall time, and SIGTERM to the launch stops
+    every node (ros2 launch itself exits at once on SIGTERM, upstream; it warns of orphans). One launch per
+    attempt, so a rerun starts afresh."""
+    from diagnostic_msgs.msg import DiagnosticArray
 
-    NODES = 4
-
-    @pytest.fixture(scope="class")
-    @classmethod
-    def graph(cls, class_user: User) -> Iterator[Launched]:
-        params = class_user.cwd / "patient.yaml"
-        params.write_text(PATIENT)
-        yield from launched(class_user, "plant.launch.py", "mode:=realtime", "namespace:=/hand/index",
-                            f"params_file:={params}")
-
-    def test_your_controller_grasps_through_it_from_a_separate_process(self, graph: Launched) -> None:
-        graph.wait_started(self.NODES)
+    params = user.cwd / "patient.yaml"
+    params.write_text(PATIENT)
+    graph = Launched(user, "plant.launch.py", "mode:=realtime", "namespace:=/hand/index", f"params_file:={params}")
+    try:
+        graph.wait_started(4)
         out = subprocess.run([sys.executable, str(ROOT / "examples" / "own_controller.py"), "--mode", "realtime",
                               "--namespace", "/hand/index", "--timeout", "120"], capture_output=True, text=True,
-                             timeout=300, env=graph.user.env, cwd=graph.user.cwd)
+                             timeout=300, env=user.env, cwd=user.cwd)
         assert out.returncode == 0 and "my_controller: done" in out.stdout, out.stdout + out.stderr
-
-    def test_diagnostics_are_stamped_with_wall_time(self, graph: Launched) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray
-
         got = graph.probe.collect(DiagnosticArray, "/diagnostics")
         assert graph.probe.wait(lambda: len(got) >= 8, 60.0)
         assert all(abs(m.header.stamp.sec - time.time()) < 300 for m in got), "one time base in realtime: wall time"
-
-    def test_sigterm_to_the_launch_stops_every_node(self, graph: Launched) -> None:
-        """ros2 launch itself exits at once on SIGTERM (upstream; it warns of orphans): the nodes stop with it."""
         pids = graph.node_pids()
         graph.stop("sigterm")
         assert wait_for(lambda: not any(alive(pid) for pid in pids), 60.0), (
-            f"no node outlives the launch: {survivors(pids)}\n{graph.text()}")
+            f"no node outlives the launch:\n{survivors(pids)}\n{graph.text()}")
+    finally:
+        graph.close()
 
 
 # -- ros2 launch: lockstep, your controller as a participant ----------------------------------------------------

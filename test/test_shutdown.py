@@ -10,10 +10,11 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
-from conftest import alive, child_pids, stop_process, wait_for
+from conftest import child_pids, stop_process, survivors, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 
@@ -45,7 +46,7 @@ def test_a_signal_to_the_bringup_group_ends_every_process_cleanly(ros_domain: in
     finally:
         stop_process(proc)
     assert proc.returncode == 0, out
-    assert not any(alive(pid) for pid in children), "no node outlives the bring-up"
+    assert not (left := survivors(children)), f"no node outlives the bring-up:\n{left}"
     texts = {p.name: p.read_text(errors="replace") for p in logs.iterdir()}
     assert len(texts) == 7 and not [name for name, text in texts.items() if any(b in text for b in BROKEN)], texts
     assert (tmp_path / "bag" / "metadata.yaml").is_file(), "the recorder closed the bag"
@@ -135,3 +136,77 @@ def test_a_shutdown_that_hangs_ends_with_every_stack_instead_of_an_orphan() -> N
     done = subprocess.run([sys.executable, "-c", HUNG_SHUTDOWN], capture_output=True, text=True, timeout=30)
     assert done.returncode == 1 and "stopping" in done.stdout
     assert "Timeout" in done.stderr and 'File "<string>", line 8' in done.stderr, "the hung line's stack, on stderr"
+
+
+HUNG_CALLBACK = """
+import ctypes
+from rclpy.node import Node
+from prosthesis_base.ros import runtime
+runtime.HANG_TIMEOUT_S = 1.0
+
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__("stuck")
+        self.create_timer(0.2, self.hang)
+
+    def hang(self):
+        print("hanging", flush=True)
+        ctypes.PyDLL(None).sleep(60)  # blocked in C with the GIL held: no Python runs, no signal handler either
+
+
+raise SystemExit(runtime.run_node("stuck", Stuck))
+"""
+
+
+def test_a_node_blocked_below_python_ends_with_every_stack_instead_of_living_on(ros_domain: int) -> None:
+    """A spin loop that stops coming round (a callback blocked in C holding the GIL, as a deadlock in rclpy or DDS
+    would) ends the process after HANG_TIMEOUT_S with every thread's stack and exit code 1: such a node never
+    runs a stop signal's handler and would outlive its launcher."""
+    proc = subprocess.Popen([sys.executable, "-c", HUNG_CALLBACK], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        out, err = proc.communicate(timeout=45)
+    finally:
+        stop_process(proc)
+    assert proc.returncode == 1 and "hanging" in out, out + err
+    assert "Timeout" in err and 'line 15 in hang' in err, "the hung line's stack, on stderr"
+
+
+TICKING = """
+from rclpy.node import Node
+from prosthesis_base.ros import runtime
+runtime.HANG_TIMEOUT_S = 0.5
+
+
+class Ticking(Node):
+    def __init__(self):
+        super().__init__("ticking")
+        self.create_timer(0.1, lambda: print("tick", flush=True))
+
+
+raise SystemExit(runtime.run_node("ticking", Ticking))
+"""
+
+
+def test_ctrl_z_for_longer_than_the_hang_timeout_is_no_hang(ros_domain: int, tmp_path: Path) -> None:
+    """The hang watchdog's clock goes on while a process is stopped: Ctrl-Z (SIGTSTP) pauses it, so a node
+    continued (``fg``) after longer than HANG_TIMEOUT_S runs on, and stops with 0."""
+    log = tmp_path / "ticking.log"
+    with log.open("w") as out:
+        proc = subprocess.Popen([sys.executable, "-c", TICKING], stdout=out, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert wait_for(lambda: log.read_text().count("tick") >= 3, 30.0), log.read_text()
+        for _ in range(3):  # the watchdog's timer and the resumed spin loop race: one round could pass by luck
+            proc.send_signal(signal.SIGTSTP)
+            assert wait_for(lambda: Path(f"/proc/{proc.pid}/stat").read_text().split()[2] == "T", 10.0), "stopped"
+            stopped = time.monotonic()
+            assert wait_for(lambda t=stopped: time.monotonic() - t > 1.5, 10.0)  # three hang timeouts while stopped
+            ticks = log.read_text().count("tick")
+            proc.send_signal(signal.SIGCONT)
+            assert wait_for(lambda n=ticks: log.read_text().count("tick") >= n + 10, 30.0), log.read_text()
+            assert proc.poll() is None, log.read_text()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(30) == 0, log.read_text()
+    finally:
+        stop_process(proc)

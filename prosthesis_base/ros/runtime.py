@@ -1,8 +1,9 @@
 """Start-up and shut-down shared by every executable: loopback DDS by default, one stop signal, clean exit codes.
 
 Exit codes: 0 after a normal shutdown (Ctrl-C, SIGINT, SIGTERM, or a node asking to stop), 1 when a callback
-raised (traceback on stderr), 2 when a parameter or a config file is invalid (one line on stderr naming it, no
-traceback).
+raised (traceback on stderr) or the process hung (every thread's stack on stderr: a spin loop that stopped coming
+round for :data:`HANG_TIMEOUT_S`, or a shutdown still running :data:`SHUTDOWN_TIMEOUT_S` after the stop), 2 when a
+parameter or a config file is invalid (one line on stderr naming it, no traceback).
 
 Signals are handled here, once, and never raise. By default ``rclpy.init()`` installs rclpy's own SIGINT/SIGTERM
 handler: it shuts the context down and then calls Python's default SIGINT handler, so a ``KeyboardInterrupt`` is
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import faulthandler
 import gc
+import math
 import os
 import signal
 import sys
@@ -49,13 +51,20 @@ DRAIN_S = 0.5
 QUIET_S = 0.02
 """After a stop and once nothing is in flight, an executor idle this long [s] has delivered everything queued."""
 STOP_WITH_PARENT = "PROSTHESIS_STOP_WITH_PARENT"
-SHUTDOWN_TIMEOUT_S = 8.0
-"""[s] after a stop signal: a process still alive then prints every thread's stack and exits with code 1 (shorter
-than the bring-up's 10 s before SIGKILL, so the stack reaches the log)."""
 """Environment variable: the process id of the launcher; a process started with it stops (as on SIGTERM) when that
 process dies. The launch files set it to the ``ros2 launch`` process: launch exits on SIGTERM without stopping its
 children (upstream behaviour, it warns of orphans), which would leave a lockstep graph running with nobody to
 stop it."""
+SHUTDOWN_TIMEOUT_S = 8.0
+"""[s] after a stop: a process still alive then prints every thread's stack and exits with code 1 (shorter than
+the bring-up's 10 s before SIGKILL, so the stack reaches the log)."""
+HANG_TIMEOUT_S = 60.0
+"""[s] a spin loop that has not come round for this long is hung: every thread's stack on stderr, exit code 1.
+A main thread blocked below Python (in rclpy, the rmw or DDS) never runs a stop signal's handler, so without this
+a hung node would outlive its launcher for ever. Longer than any callback may take (a cold numba cache compiles
+the kernels in the first step's callback); off while a debugger traces the process."""
+REARM_S = 1.0
+"""[s] how often the spin loop pushes the hang deadline back, at most (one re-arm costs about 60 us)."""
 
 _stop = threading.Event()
 
@@ -86,9 +95,45 @@ def stop_requested() -> bool:
 
 def _on_stop_signal(signum: int, frame: FrameType | None) -> None:
     _stop.set()
-    # a shutdown that hangs (seen twice, realtime, under load: a node whose parent was gone stayed in a futex) ends
-    # the process with every thread's stack on stderr instead of leaving an orphan: C-level, so a held GIL is no bar
-    faulthandler.dump_traceback_later(SHUTDOWN_TIMEOUT_S, exit=True)
+    _exit_if_alive_after(SHUTDOWN_TIMEOUT_S)
+
+
+def _exit_if_alive_after(timeout_s: float) -> None:
+    """In ``timeout_s``: every thread's stack on stderr, then exit code 1, unless pushed back or the process has
+    ended. faulthandler's timer is a C thread: neither a held GIL nor a blocked main thread stops it."""
+    faulthandler.dump_traceback_later(timeout_s, exit=True)
+
+
+class HangWatchdog:
+    """Ends a process whose spin loop stopped coming round (:data:`HANG_TIMEOUT_S`): call :meth:`beat` each turn.
+
+    Its clock goes on while the process is stopped: Ctrl-Z (SIGTSTP) pauses it until the process is continued
+    (:func:`_on_terminal_stop`); a process stopped with SIGSTOP for longer counts as hung when continued."""
+
+    def __init__(self) -> None:
+        self._armed_at = -math.inf
+
+    def beat(self) -> None:
+        now = time.monotonic()
+        if now - self._armed_at >= min(REARM_S, HANG_TIMEOUT_S / 4) and sys.gettrace() is None:
+            _exit_if_alive_after(HANG_TIMEOUT_S)
+            self._armed_at = now
+
+    def pause(self) -> None:
+        """Until the next :meth:`beat`."""
+        faulthandler.cancel_dump_traceback_later()
+        self._armed_at = -math.inf
+
+
+_watchdog = HangWatchdog()
+
+
+def _on_terminal_stop(signum: int, frame: FrameType | None) -> None:
+    """Ctrl-Z: stop as by default, the hang watchdog paused while stopped."""
+    _watchdog.pause()
+    signal.signal(signal.SIGTSTP, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTSTP)  # stopped here until SIGCONT
+    signal.signal(signal.SIGTSTP, _on_terminal_stop)
 
 
 def install_stop_handlers() -> None:
@@ -97,6 +142,8 @@ def install_stop_handlers() -> None:
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, _on_stop_signal)
         signal.signal(signal.SIGTERM, _on_stop_signal)
+        if signal.getsignal(signal.SIGTSTP) is signal.SIG_DFL:  # not where the parent ignores it
+            signal.signal(signal.SIGTSTP, _on_terminal_stop)
 
 
 def ignore_stop_signals() -> None:
@@ -135,14 +182,18 @@ def init(argv: Sequence[str] | None = None, context: Context | None = None) -> N
                signal_handler_options=SignalHandlerOptions.NO)
 
 
-def spin(executor: rclpy.executors.Executor, stop: threading.Event | None = None) -> None:
-    """Spin in slices until a stop is requested (``stop``, or the process-wide one) or the context shuts down.
+def spin(executor: rclpy.executors.Executor, stop: threading.Event | None = None,
+         on_turn: Callable[[], None] | None = None) -> None:
+    """Spin in slices until a stop is requested (``stop``, or the process-wide one) or the context shuts down;
+    ``on_turn`` is called before each slice.
 
     (EventsExecutor.spin() of this rclpy never runs callbacks; its spin_once does, so loop on that.)
     """
     event = _stop if stop is None else stop
     context = executor.context
     while context.ok() and not event.is_set():
+        if on_turn is not None:
+            on_turn()
         try:
             executor.spin_once(timeout_sec=SPIN_SLICE_S)
         except ExternalShutdownException:
@@ -169,6 +220,17 @@ def drain(executor: rclpy.executors.Executor, nodes: Sequence[Node], timeout_s: 
         executor.spin_once(timeout_sec=QUIET_S)
         if time.monotonic() - started >= QUIET_S:  # it waited the whole slice: nothing left to do
             return
+
+
+def close(executor: rclpy.executors.Executor, nodes: Sequence[Node]) -> None:
+    """The executor first, then the nodes. The other way round, the EventsExecutor's shutdown released the last
+    use of entities the nodes had already asked to destroy, so they were destroyed inside it: a node's QoS event
+    handler (``event_handler.py __exit__``) then now and then deadlocked with Fast DDS, and the process hung."""
+    for node in nodes:
+        executor.remove_node(node)
+    executor.shutdown()
+    for node in nodes:
+        node.destroy_node()
 
 
 def run_nodes(
@@ -198,15 +260,13 @@ def run_nodes(
         for node in nodes:
             executor.add_node(node)
         try:
-            spin(executor)
+            spin(executor, on_turn=_watchdog.beat)
             ignore_stop_signals()
+            _exit_if_alive_after(SHUTDOWN_TIMEOUT_S)  # whatever stopped the spin
             drain(executor, nodes)
         finally:
             ignore_stop_signals()
-            for node in nodes:
-                executor.remove_node(node)
-                node.destroy_node()
-            executor.shutdown()
+            close(executor, nodes)
         return 1 if failed() else 0
     finally:
         ignore_stop_signals()
