@@ -28,6 +28,7 @@ import yaml
 from prosthesis_base import config
 from prosthesis_base.errors import ConfigError
 from prosthesis_base.ros.discovery import default_discovery, use_graph_profile
+from prosthesis_base.ros.runtime import STOP_WITH_PARENT
 from prosthesis_stack import registry
 from prosthesis_stack.node_params import check_shared, split_params
 
@@ -232,6 +233,8 @@ class Graph:
         self.env.setdefault("PYTHONUNBUFFERED", "1")
         default_discovery(self.env)
         use_graph_profile(self.env)
+        # whatever ends this process (a SIGKILL, a crash), its nodes stop with it: SIGTERM to each
+        self.env[STOP_WITH_PARENT] = str(os.getpid())
 
     def __enter__(self) -> Graph:
         self.start()

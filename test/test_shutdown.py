@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import child_pids, stop_process, survivors, wait_for
+from conftest import alive, child_pids, stop_process, survivors, wait_for
 from rclpy.context import Context
 from rclpy.node import Node
 
@@ -50,6 +50,25 @@ def test_a_signal_to_the_bringup_group_ends_every_process_cleanly(ros_domain: in
     texts = {p.name: p.read_text(errors="replace") for p in logs.iterdir()}
     assert len(texts) == 7 and not [name for name, text in texts.items() if any(b in text for b in BROKEN)], texts
     assert (tmp_path / "bag" / "metadata.yaml").is_file(), "the recorder closed the bag"
+
+
+def test_a_bringup_killed_outright_takes_its_nodes_with_it(ros_domain: int, tmp_path: Path) -> None:
+    """SIGKILL (or a crash) leaves the bring-up no time to stop its children: each gets SIGTERM as its parent dies
+    and ends cleanly, instead of stepping on as an orphan."""
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen([str(BIN / "prosthesis"), "bringup", "--log-dir", str(logs)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        assert wait_for(lambda: stepping(logs), 180.0), "the graph steps"
+        children = child_pids(proc.pid)
+        proc.kill()
+        proc.wait(30)
+        assert wait_for(lambda: not any(alive(pid) for pid in children), 60.0), (
+            f"no node outlives the bring-up:\n{survivors(children)}")
+    finally:
+        stop_process(proc)
+    texts = {p.name: p.read_text(errors="replace") for p in logs.iterdir()}
+    assert len(texts) == 6 and not [name for name, text in texts.items() if any(b in text for b in BROKEN)], texts
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
@@ -160,7 +179,7 @@ raise SystemExit(runtime.run_node("stuck", Stuck))
 
 
 def test_a_node_blocked_below_python_ends_with_every_stack_instead_of_living_on(ros_domain: int) -> None:
-    """A spin loop that stops coming round (a callback blocked in C holding the GIL, as a deadlock in rclpy or DDS
+    """An executor that stops turning (a callback blocked in C holding the GIL, as a deadlock in rclpy or DDS
     would) ends the process after HANG_TIMEOUT_S with every thread's stack and exit code 1: such a node never
     runs a stop signal's handler and would outlive its launcher."""
     proc = subprocess.Popen([sys.executable, "-c", HUNG_CALLBACK], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -189,15 +208,24 @@ raise SystemExit(runtime.run_node("ticking", Ticking))
 """
 
 
+def as_a_terminal_job() -> None:
+    """As a job of an interactive shell: SIGTSTP at its default (CI may start the suite with it ignored), in a
+    process group of its own whose parent is in another group of the session (the kernel discards a Ctrl-Z to an
+    orphaned process group, as an xdist worker's may be)."""
+    signal.signal(signal.SIGTSTP, signal.SIG_DFL)
+    os.setpgid(0, 0)
+
+
 def test_ctrl_z_for_longer_than_the_hang_timeout_is_no_hang(ros_domain: int, tmp_path: Path) -> None:
     """The hang watchdog's clock goes on while a process is stopped: Ctrl-Z (SIGTSTP) pauses it, so a node
     continued (``fg``) after longer than HANG_TIMEOUT_S runs on, and stops with 0."""
     log = tmp_path / "ticking.log"
     with log.open("w") as out:
-        proc = subprocess.Popen([sys.executable, "-c", TICKING], stdout=out, stderr=subprocess.STDOUT, text=True)
+        proc = subprocess.Popen([sys.executable, "-c", TICKING], stdout=out, stderr=subprocess.STDOUT, text=True,
+                                preexec_fn=as_a_terminal_job)
     try:
         assert wait_for(lambda: log.read_text().count("tick") >= 3, 30.0), log.read_text()
-        for _ in range(3):  # the watchdog's timer and the resumed spin loop race: one round could pass by luck
+        for _ in range(3):  # the watchdog's timer and the resumed executor race: one round could pass by luck
             proc.send_signal(signal.SIGTSTP)
             assert wait_for(lambda: Path(f"/proc/{proc.pid}/stat").read_text().split()[2] == "T", 10.0), "stopped"
             stopped = time.monotonic()

@@ -1,8 +1,8 @@
 """Start-up and shut-down shared by every executable: loopback DDS by default, one stop signal, clean exit codes.
 
 Exit codes: 0 after a normal shutdown (Ctrl-C, SIGINT, SIGTERM, or a node asking to stop), 1 when a callback
-raised (traceback on stderr) or the process hung (every thread's stack on stderr: a spin loop that stopped coming
-round for :data:`HANG_TIMEOUT_S`, or a shutdown still running :data:`SHUTDOWN_TIMEOUT_S` after the stop), 2 when a
+raised (traceback on stderr) or the process hung (every thread's stack on stderr: an executor that stopped
+turning for :data:`HANG_TIMEOUT_S`, or a shutdown still running :data:`SHUTDOWN_TIMEOUT_S` after the stop), 2 when a
 parameter or a config file is invalid (one line on stderr naming it, no traceback).
 
 Signals are handled here, once, and never raise. By default ``rclpy.init()`` installs rclpy's own SIGINT/SIGTERM
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import faulthandler
 import gc
-import math
 import os
 import signal
 import sys
@@ -33,6 +32,8 @@ from collections.abc import Callable, Sequence
 from types import FrameType
 
 import rclpy
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -59,12 +60,12 @@ SHUTDOWN_TIMEOUT_S = 8.0
 """[s] after a stop: a process still alive then prints every thread's stack and exits with code 1 (shorter than
 the bring-up's 10 s before SIGKILL, so the stack reaches the log)."""
 HANG_TIMEOUT_S = 60.0
-"""[s] a spin loop that has not come round for this long is hung: every thread's stack on stderr, exit code 1.
+"""[s] an executor that has not turned for this long is hung: every thread's stack on stderr, exit code 1.
 A main thread blocked below Python (in rclpy, the rmw or DDS) never runs a stop signal's handler, so without this
 a hung node would outlive its launcher for ever. Longer than any callback may take (a cold numba cache compiles
 the kernels in the first step's callback); off while a debugger traces the process."""
 REARM_S = 1.0
-"""[s] how often the spin loop pushes the hang deadline back, at most (one re-arm costs about 60 us)."""
+"""[s] how often the executor pushes the hang deadline back, at most (one re-arm costs about 60 us)."""
 
 _stop = threading.Event()
 
@@ -105,24 +106,28 @@ def _exit_if_alive_after(timeout_s: float) -> None:
 
 
 class HangWatchdog:
-    """Ends a process whose spin loop stopped coming round (:data:`HANG_TIMEOUT_S`): call :meth:`beat` each turn.
+    """Ends a process whose executor stopped turning (:data:`HANG_TIMEOUT_S`): a steady timer of the executor's
+    calls :meth:`beat`, so a main thread blocked anywhere lets the deadline pass.
 
     Its clock goes on while the process is stopped: Ctrl-Z (SIGTSTP) pauses it until the process is continued
     (:func:`_on_terminal_stop`); a process stopped with SIGSTOP for longer counts as hung when continued."""
 
-    def __init__(self) -> None:
-        self._armed_at = -math.inf
+    @staticmethod
+    def period_s() -> float:
+        return min(REARM_S, HANG_TIMEOUT_S / 4)
 
     def beat(self) -> None:
-        now = time.monotonic()
-        if now - self._armed_at >= min(REARM_S, HANG_TIMEOUT_S / 4) and sys.gettrace() is None:
+        if sys.gettrace() is None:
             _exit_if_alive_after(HANG_TIMEOUT_S)
-            self._armed_at = now
+
+    def watch(self, node: Node) -> None:
+        """Armed now, pushed back by a timer of ``node`` (wall time, also in lockstep)."""
+        self.beat()
+        node.create_timer(self.period_s(), self.beat, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def pause(self) -> None:
         """Until the next :meth:`beat`."""
         faulthandler.cancel_dump_traceback_later()
-        self._armed_at = -math.inf
 
 
 _watchdog = HangWatchdog()
@@ -182,18 +187,14 @@ def init(argv: Sequence[str] | None = None, context: Context | None = None) -> N
                signal_handler_options=SignalHandlerOptions.NO)
 
 
-def spin(executor: rclpy.executors.Executor, stop: threading.Event | None = None,
-         on_turn: Callable[[], None] | None = None) -> None:
-    """Spin in slices until a stop is requested (``stop``, or the process-wide one) or the context shuts down;
-    ``on_turn`` is called before each slice.
+def spin(executor: rclpy.executors.Executor, stop: threading.Event | None = None) -> None:
+    """Spin in slices until a stop is requested (``stop``, or the process-wide one) or the context shuts down.
 
     (EventsExecutor.spin() of this rclpy never runs callbacks; its spin_once does, so loop on that.)
     """
     event = _stop if stop is None else stop
     context = executor.context
     while context.ok() and not event.is_set():
-        if on_turn is not None:
-            on_turn()
         try:
             executor.spin_once(timeout_sec=SPIN_SLICE_S)
         except ExternalShutdownException:
@@ -259,8 +260,10 @@ def run_nodes(
         executor = make_executor(kind=next((n.executor_kind for n in nodes if hasattr(n, "executor_kind")), "events"))
         for node in nodes:
             executor.add_node(node)
+        if nodes:
+            _watchdog.watch(nodes[0])
         try:
-            spin(executor, on_turn=_watchdog.beat)
+            spin(executor)
             ignore_stop_signals()
             _exit_if_alive_after(SHUTDOWN_TIMEOUT_S)  # whatever stopped the spin
             drain(executor, nodes)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import threading
 import time
 from types import FrameType
 from typing import Any
@@ -120,12 +121,14 @@ def selected_nodes(items: list[str]) -> list[str] | None:
     return names or None
 
 
-class StopRequested(Exception):  # noqa: N818 - a signal, not an error
-    """SIGINT or SIGTERM arrived: stop every child cleanly."""
+_stop_requested = threading.Event()
+"""SIGINT or SIGTERM arrived: stop every child cleanly. A flag, not an exception: raised at whatever line the main
+thread ran, an exception could land in a callback of the monitor's executor (and be lost there), or in the middle of
+the stop itself, leaving children without their signal."""
 
 
-def _raise_stop(signum: int, frame: FrameType | None) -> None:
-    raise StopRequested
+def _request_stop(signum: int, frame: FrameType | None) -> None:
+    _stop_requested.set()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -136,8 +139,9 @@ def run(args: argparse.Namespace) -> int:
     except (ConfigError, ParameterError) as exc:
         print(f"prosthesis bringup: {exc}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGTERM, _raise_stop)
-    signal.signal(signal.SIGINT, _raise_stop)
+    _stop_requested.clear()
+    signal.signal(signal.SIGTERM, _request_stop)
+    signal.signal(signal.SIGINT, _request_stop)
     monitor: _GraphMonitor | None = None
     supervisor: Supervisor | None = None
     try:
@@ -149,8 +153,6 @@ def run(args: argparse.Namespace) -> int:
               f"{' '.join(spec.namespaces())}" + _part(graph) + (f", recording {spec.record}" if spec.record else "")
               + "; Ctrl-C to stop", flush=True)
         _wait(supervisor, monitor, spec, args.duration)
-    except StopRequested:
-        pass
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         graph.stop()
@@ -179,7 +181,7 @@ def _wait(supervisor: Supervisor, monitor: _GraphMonitor, spec: GraphSpec, durat
     no process left to run."""
     deadline = time.monotonic() + duration if spec.mode == "realtime" and duration > 0 else None
     reached: float | None = None  # when /clock reached the duration
-    while supervisor.poll():
+    while supervisor.poll() and not _stop_requested.is_set():
         # sim_clock's latched word that every participant (a recorder on any host) finished the last step: it comes
         # even when the /clock ticks themselves did not (a participant that started first can be matched late)
         if spec.mode == "lockstep" and duration > 0 and monitor.finished:
