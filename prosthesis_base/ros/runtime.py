@@ -117,7 +117,7 @@ class HangWatchdog:
         return min(REARM_S, HANG_TIMEOUT_S / 4)
 
     def beat(self) -> None:
-        if sys.gettrace() is None:
+        if sys.gettrace() is None and not _stop.is_set():  # stopping: the shutdown's deadline stands (drain spins)
             _exit_if_alive_after(HANG_TIMEOUT_S)
 
     def watch(self, node: Node) -> None:
