@@ -32,6 +32,8 @@ from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import Bool
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# realtime: only the newest value counts; a reliable reader would make the plant resend what is already out of date
+LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 NS = 1_000_000_000
 
@@ -94,12 +96,12 @@ class GraspToForce:
 class Inputs:
     """The newest messages of the topics the controller reads, kept by stamp (lockstep reads the step before)."""
 
-    def __init__(self, node: Node, ns: str) -> None:
+    def __init__(self, node: Node, ns: str, qos: QoSProfile = STATE_QOS) -> None:
         self.topics: dict[str, list[tuple[int, float]]] = {"force": [], "angle": [], "brake": []}
         self.on_message: Callable[[], None] = lambda: None
-        node.create_subscription(WrenchStamped, f"{ns}/fingertip/wrench", self._on_force, STATE_QOS)
-        node.create_subscription(JointState, f"{ns}/motor/joint_states", self._on_motor, STATE_QOS)
-        node.create_subscription(WrenchStamped, f"{ns}/brake/state", self._on_brake, STATE_QOS)
+        node.create_subscription(WrenchStamped, f"{ns}/fingertip/wrench", self._on_force, qos)
+        node.create_subscription(JointState, f"{ns}/motor/joint_states", self._on_motor, qos)
+        node.create_subscription(WrenchStamped, f"{ns}/brake/state", self._on_brake, qos)
 
     def _on_force(self, msg: WrenchStamped) -> None:
         self._store("force", msg.header.stamp, msg.wrench.force.z)  # measured grip force [N]
@@ -263,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(args=ros_args)
     node = Node("my_controller")
     ns = "/" + args.namespace.strip("/")
-    inputs, commands = Inputs(node, ns), Commands(node, ns)
+    inputs = Inputs(node, ns, STATE_QOS if args.mode == "lockstep" else LATEST_QOS)
+    commands = Commands(node, ns)
     control = GraspToForce(args.target, args.hold)
     stepping = Lockstep(node, ns, inputs, commands, control) if args.mode == "lockstep" else FreeRunning(
         node, inputs, commands, control, args.rate)

@@ -223,6 +223,18 @@ def launched(user: User, *args: str) -> Iterator[Launched]:
 # -- the install -----------------------------------------------------------------------------------------
 
 
+def subscriber_reliability(user: User, topic: str) -> dict[str, str]:
+    """``ros2 topic info -v TOPIC``: the reliability each subscribing node asked for, by node name."""
+    out = user.run("ros2", "topic", "info", "-v", topic, *DIRECT)
+    assert out.returncode == 0, out.stdout + out.stderr
+    found: dict[str, str] = {}
+    for endpoint in out.stdout.split("Node name: ")[1:]:
+        fields = dict(line.strip().split(": ", 1) for line in endpoint.splitlines()[1:] if ": " in line)
+        if fields.get("Endpoint type") == "SUBSCRIPTION":
+            found[endpoint.splitlines()[0].strip()] = fields["Reliability"]
+    return found
+
+
 def test_colcon_build_installs_presets_launch_files_and_executables(install: Path) -> None:
     share, lib = install / "prosthesis_stack" / "share" / "prosthesis_stack", install / "prosthesis_stack" / "lib"
     assert {p.name for p in (share / "launch").iterdir()} >= set(LAUNCH_FILES)
@@ -296,6 +308,12 @@ class TestLockstepLaunchWithController:
         subscribers, publishers = out.stdout.split("Publishers:")[0], out.stdout.split("Publishers:")[1]
         assert "/finger/motor/command: sensor_msgs/msg/JointState" in subscribers
         assert "/finger/motor/joint_states: sensor_msgs/msg/JointState" in publishers.split("Service Servers:")[0]
+
+    def test_ros2_topic_info_shows_every_input_subscribed_reliable(self, graph: Launched) -> None:
+        """Lockstep owes every step's message: state inputs and commands alike are RELIABLE (docs/interface.md)."""
+        assert subscriber_reliability(graph.user, "/finger/fingertip/wrench")["grasp_controller"] == "RELIABLE"
+        assert subscriber_reliability(graph.user, "/finger/motor/joint_states")["phalanx_dynamics"] == "RELIABLE"
+        assert subscriber_reliability(graph.user, "/finger/motor/command")["stepper_driver"] == "RELIABLE"
 
     def test_ros2_param_get_set_and_dump(self, graph: Launched) -> None:
         user = graph.user
@@ -433,6 +451,18 @@ class TestRealtimeLaunchWithController:
         assert graph.probe.wait(lambda: "CLOSING" in {s.data for s in states}, 60.0), "the grasp command arrived"
         assert graph.probe.wait(lambda: motor[-1].position[0] > 0.2, 60.0), (
             f"the finger closes: states {[s.data for s in states][-1:]}, rotor at {motor[-1].position[0]} rad")
+
+    def test_ros2_topic_info_shows_state_inputs_best_effort_and_commands_reliable(self, graph: Launched) -> None:
+        """Realtime takes the newest state at each step: the state inputs are BEST_EFFORT (no reliable protocol
+        at 1 kHz on the publishers), the commands stay RELIABLE (CONTRACT.md; docs/interface.md)."""
+        graph.wait_started(self.NODES)
+        force = subscriber_reliability(graph.user, "/right/fingertip/wrench")
+        assert force["grasp_controller"] == "BEST_EFFORT", force
+        motor = subscriber_reliability(graph.user, "/right/motor/joint_states")
+        assert motor["grasp_controller"] == motor["phalanx_dynamics"] == "BEST_EFFORT", motor
+        assert subscriber_reliability(graph.user, "/right/brake/state")["stepper_driver"] == "BEST_EFFORT"
+        assert subscriber_reliability(graph.user, "/right/motor/command")["stepper_driver"] == "RELIABLE"
+        assert subscriber_reliability(graph.user, "/right/grasp/command")["grasp_controller"] == "RELIABLE"
 
     def test_sigint_to_the_launch_ends_every_process_with_0(self, graph: Launched) -> None:
         assert graph.stop("sigint") == 0

@@ -90,6 +90,22 @@ STATE_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 COMMAND_QOS = STATE_QOS
+REALTIME_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+"""How a realtime node subscribes the state topics it steps on (sensor-data QoS; commands stay RELIABLE): each step
+takes the newest value, so a lost message is superseded one period later and a silent producer goes stale
+(``input_timeout``), while a RELIABLE subscription makes its publisher run the reliable protocol (heartbeats and
+acknowledgements at every step of every topic) for messages that are out of date by the time they would be resent."""
+
+
+def input_qos(mode: str) -> QoSProfile:
+    """The QoS of a node's state inputs in ``mode``: lockstep needs every step's message (:data:`STATE_QOS`),
+    realtime only the newest (:data:`REALTIME_INPUT_QOS`)."""
+    return REALTIME_INPUT_QOS if mode == "realtime" else STATE_QOS
 # The lockstep channel must never drop a tick or an acknowledgement.
 SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -168,6 +184,7 @@ class StampedInput(_CheckedInput[M]):
         *,
         required: bool = True,
         validate: Callable[[M], str | None] | None = None,
+        qos: QoSProfile = STATE_QOS,
     ) -> None:
         super().__init__(node, topic, validate)
         self.required = required
@@ -179,7 +196,7 @@ class StampedInput(_CheckedInput[M]):
         self.lost = False
         self.on_arrival: Callable[[], None] = lambda: None
         self.judge: Callable[[int], str | None] = lambda t_ns: None  # the Participant's time-base check
-        self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), STATE_QOS)
+        self.subscription = node.create_subscription(msg_type, topic, guarded(node, self._on_message), qos)
 
     @property
     def topic_name(self) -> str:

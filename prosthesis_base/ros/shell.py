@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from prosthesis_base.params import specs
-from prosthesis_base.ros.lockstep import EventPublisher, Participant, StampedInput, set_stamp
+from prosthesis_base.ros.lockstep import EventPublisher, Participant, StampedInput, input_qos, set_stamp
 from prosthesis_base.ros.parameters import LiveParameters, declare
 from prosthesis_base.shell_params import ShellParams
 
@@ -28,6 +28,8 @@ class ShellNode(Node):
             self.set_parameters([Parameter("use_sim_time", value=True)])
         self.live = LiveParameters(self)
         self.participant: Participant | None = None
+        self.input_qos = input_qos(self.shell.mode)
+        """The QoS of this node's state inputs (its command inputs stay RELIABLE: CONTRACT.md)."""
 
     def start(
         self,

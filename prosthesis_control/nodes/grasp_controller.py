@@ -61,10 +61,13 @@ class GraspControllerNode(ShellNode):
         self.changes = StepBoundaryChanges(self)
         self.live.track(GraspParams, self.params, self.changes.deferred(self._retune))
         self.live.track(SensorFullScale, self.full_scale, self.changes.deferred(self._on_full_scale))
-        self.force = StampedInput(self, WrenchStamped, "fingertip/wrench", validate=check_wrench)
-        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
-        self.driver = StampedInput(self, JointState, "motor/driver", validate=lambda m: check_joint_state(m, DRIVER))
-        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
+        self.force = StampedInput(self, WrenchStamped, "fingertip/wrench", validate=check_wrench,
+                                   qos=self.input_qos)
+        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state,
+                                   qos=self.input_qos)
+        self.driver = StampedInput(self, JointState, "motor/driver", validate=lambda m: check_joint_state(m, DRIVER),
+                                    qos=self.input_qos)
+        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench, qos=self.input_qos)
         self.target = CommandInput(self, Float64, "grasp/command", validate=check_target)
         self._targets_seen = 0
         self.command_msg = joint_state(["motor"], MOTOR_FRAME)

@@ -27,7 +27,7 @@ class ForceSensorNode(ShellNode):
         self.sensor = ForceSensor(self.params)
         self.changes = StepBoundaryChanges(self)
         self.live.track(ForceSensorParams, self.params, self.changes.deferred(self._retune))
-        self.contact = StampedInput(self, WrenchStamped, "contact/wrench", validate=check_wrench)
+        self.contact = StampedInput(self, WrenchStamped, "contact/wrench", validate=check_wrench, qos=self.input_qos)
         self.out = wrench("fingertip_sensor")
         self.pub = self.create_publisher(WrenchStamped, "fingertip/wrench", STATE_QOS)
         self.saturated_samples = 0

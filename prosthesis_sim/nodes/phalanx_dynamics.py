@@ -43,7 +43,8 @@ class PhalanxDynamicsNode(ShellNode):
         self.finger = FingerSide(self.params, object_for(self.params))
         self.changes = StepBoundaryChanges(self)
         self.live.track(FingerParams, self.params, self.changes.deferred(self._retune))
-        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state)
+        self.motor = StampedInput(self, JointState, "motor/joint_states", validate=check_motor_state,
+                                   qos=self.input_qos)
         self.joint_msg = joint_state(self.params.joint_names, PALM_FRAME)
         self.load_msg = wrench(MOTOR_FRAME)
         self.contact_msg = wrench("fingertip")

@@ -68,8 +68,8 @@ class StepperDriverNode(ShellNode):
         self.live.track(DriverParams, self.driver, self.changes.deferred(lambda p: self._retune(driver=p)))
         self.command = StampedInput(self, JointState, "motor/command", required=self.wiring.wait_for_command,
                                     validate=check_command)
-        self.load = StampedInput(self, WrenchStamped, "motor/load", validate=check_wrench)
-        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench)
+        self.load = StampedInput(self, WrenchStamped, "motor/load", validate=check_wrench, qos=self.input_qos)
+        self.brake = StampedInput(self, WrenchStamped, "brake/state", validate=check_wrench, qos=self.input_qos)
         self.enable = CommandInput(self, Bool, "motor/enable")
         self.joint_msg = joint_state(MOTOR, MOTOR_FRAME)
         self.phase_msg = joint_state(PHASES, MOTOR_FRAME)
