@@ -2,8 +2,7 @@
 
 Each field of :class:`PlantConfig` is the parameter dataclass of one model and names (field metadata ``node``)
 the node whose parameters configure it, so a configuration built from params-files (:meth:`from_sections`)
-holds exactly the numbers those nodes would declare. :func:`rod_drive` is the one place the motor angle
-becomes the drive-rod position (eq. 1, last row).
+holds exactly the numbers those nodes would declare.
 """
 
 from __future__ import annotations
@@ -25,12 +24,6 @@ from prosthesis_sim.models.stepper import StepperParams
 
 Sections = dict[str, dict[str, Any]]
 Overrides = Mapping[str, Mapping[str, Any]]
-
-
-def rod_drive(finger: FingerParams, theta: float, omega: float) -> tuple[float, float]:
-    """Drive-rod motor-end position [m] and speed [m/s] for rotor angle/speed: dl = r_d dθ / G (eq. 1)."""
-    scale = finger.pulley_radius / finger.gear_ratio
-    return scale * theta, scale * omega
 
 
 def node_values(merged: Sections, nodes: Sequence[str], overrides: Overrides | None = None) -> Sections:

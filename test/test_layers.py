@@ -64,3 +64,28 @@ def test_no_two_modules_import_each_other() -> None:
     mutual = sorted({tuple(sorted((a, b))) for a, deps in imports.items() for b in deps
                      if b != a and b in imports and a in imports[b]})
     assert not mutual, "modules importing each other:\n" + "\n".join(f"{a} <-> {b}" for a, b in mutual)
+
+
+def _closure(start: str, imports: dict[str, set[str]]) -> set[str]:
+    """Every project module ``start`` loads, directly or through others (package ``__init__`` files included)."""
+    seen: set[str] = set()
+    todo = [start]
+    while todo:
+        module = todo.pop()
+        if module in seen or module not in imports:
+            continue
+        seen.add(module)
+        parents = [".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)]
+        todo += [*imports[module], *parents]
+    return seen
+
+
+def test_only_the_stepper_driver_node_loads_the_stepper_model() -> None:
+    """The stepper model compiles its averaged loop (or loads it from numba's cache) when imported: 0.3-0.9 s of a
+    node's start-up that the nodes which do not step the motor should not pay."""
+    known = {_module_name(p) for p in _sources()}
+    imports = {_module_name(p): _imported_modules(p, known) for p in _sources()}
+    stepper = "prosthesis_sim.models.stepper"
+    loads = {node: stepper in _closure(f"prosthesis_sim.nodes.{node}", imports)
+             for node in ("stepper_driver", "phalanx_dynamics", "brake", "force_sensor")}
+    assert loads == {"stepper_driver": True, "phalanx_dynamics": False, "brake": False, "force_sensor": False}

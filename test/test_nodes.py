@@ -23,14 +23,13 @@ from prosthesis_control.nodes.grasp_controller import GraspControllerNode
 from prosthesis_sim.models.brake import Brake, BrakeParams
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.finger import FingerSide, object_for
-from prosthesis_sim.models.kinematics import FingerParams
+from prosthesis_sim.models.kinematics import FingerParams, rod_drive
 from prosthesis_sim.models.sensor import ForceSensor, ForceSensorParams
 from prosthesis_sim.models.stepper import StepperDrive, StepperParams
 from prosthesis_sim.nodes.brake import BrakeNode
 from prosthesis_sim.nodes.force_sensor import ForceSensorNode
 from prosthesis_sim.nodes.phalanx_dynamics import PhalanxDynamicsNode
 from prosthesis_sim.nodes.stepper_driver import StepperDriverNode
-from prosthesis_sim.plant import rod_drive
 from prosthesis_stack.reference import initial_grasp_inputs
 
 pytestmark = pytest.mark.graph

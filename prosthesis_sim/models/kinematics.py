@@ -223,6 +223,15 @@ class FingerParams:
 FOUR_BAR_FIELDS = ("four_bar_anchor_radius", "four_bar_anchor_angle", "four_bar_lever_radius", "four_bar_lever_angle")
 
 
+def rod_drive(finger: FingerParams, theta: float, omega: float) -> tuple[float, float]:
+    """Drive-rod motor-end position [m] and speed [m/s] for rotor angle/speed: dl = r_d dθ / G (eq. 1).
+
+    The one place the motor angle becomes the drive-rod position.
+    """
+    scale = finger.pulley_radius / finger.gear_ratio
+    return scale * theta, scale * omega
+
+
 # --- the coupling rods as four-bar linkages --------------------------------------------------------
 
 

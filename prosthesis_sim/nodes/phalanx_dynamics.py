@@ -1,10 +1,10 @@
 """``phalanx_dynamics`` node: drive rod, phalanges, return springs, contact (core: ``FingerSide``).
 
 Subscribes ``motor/joint_states`` (rotor angle and speed, turned into the drive-rod motor-end position by
-:func:`prosthesis_sim.plant.rod_drive`). Publishes ``joint_states`` (one entry per finger joint), ``motor/load``
-(torque.z = torque the rod puts on the motor shaft, frame ``motor_shaft``) and ``contact/wrench`` (true contact
-force ON the object at the fingertip, frame ``fingertip``: force.z = normal force (>= 0, along the contact normal
-into the object), force.x = tangential friction magnitude; torque zero).
+:func:`prosthesis_sim.models.kinematics.rod_drive`). Publishes ``joint_states`` (one entry per finger joint),
+``motor/load`` (torque.z = torque the rod puts on the motor shaft, frame ``motor_shaft``) and ``contact/wrench``
+(true contact force ON the object at the fingertip, frame ``fingertip``: force.z = normal force (>= 0, along the
+contact normal into the object), force.x = tangential friction magnitude; torque zero).
 
 The node boundary sits at the compliant drive rod (REFERENCE.md section 5): the stiff contact stays inside this
 node's integrator, and the motor angle is extrapolated over the step with its speed (first-order hold).
@@ -32,8 +32,7 @@ from prosthesis_base.ros.shell import (
     wrench,
 )
 from prosthesis_sim.models.finger import FingerSide, object_for
-from prosthesis_sim.models.kinematics import FingerParams
-from prosthesis_sim.plant import rod_drive
+from prosthesis_sim.models.kinematics import FingerParams, rod_drive
 
 
 class PhalanxDynamicsNode(ShellNode):
