@@ -36,6 +36,7 @@ STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Re
 LATEST_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
 NS = 1_000_000_000
+BRAKE_ENGAGE_WAIT = 0.03  # [s] least time from the brake command to the coils off
 
 
 class GraspToForce:
@@ -67,8 +68,10 @@ class GraspToForce:
                 self._go("BRAKING", t)
             return 40.0, 30.0 if force < 1.0 else min(5.0, max(0.5, self.target - force)), True, False
         if s == "BRAKING":  # creep on at the slowest speed until the brake reports its torque: in realtime the
-            # newest angle can be older than the newest force (another topic), and holding it backs off the object
-            if brake >= 1.5:
+            # newest angle can be older than the newest force (another topic), and holding it backs off the object.
+            # Coils off no sooner than BRAKE_ENGAGE_WAIT after the command, as the stack's controller does
+            # (brake_engage_wait): in realtime the motor can hear of the brake later than this controller does
+            if brake >= 1.5 and t - self.since >= BRAKE_ENGAGE_WAIT:
                 self._go("HOLDING", t)
             return 40.0, 0.5, True, True
         if s == "HOLDING":  # coils off: the brake alone holds the grip
