@@ -101,15 +101,17 @@ takes the newest value, so a lost message is superseded one period later and a s
 (``input_timeout``), while a RELIABLE subscription makes its publisher run the reliable protocol (heartbeats and
 acknowledgements at every step of every topic) for messages that are out of date by the time they would be resent."""
 
+# The lockstep channel must never drop a tick or an acknowledgement.
+SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 
 def input_qos(mode: str) -> QoSProfile:
     """The QoS of a node's state inputs in ``mode``: lockstep needs every step's message (:data:`STATE_QOS`),
     realtime only the newest (:data:`REALTIME_INPUT_QOS`)."""
     return REALTIME_INPUT_QOS if mode == "realtime" else STATE_QOS
-# The lockstep channel must never drop a tick or an acknowledgement.
-SYNC_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
 
 M = TypeVar("M")
 
