@@ -558,3 +558,40 @@ def test_the_brake_engage_timeout_is_judged_in_the_brakes_own_reports() -> None:
     assert engaged_at is not None and fault_at is not None, "the grasp settled, engaged the brake and FAULTed"
     assert fault_at == pytest.approx(engaged_at + 3 * timeout, abs=plant.dt + 1e-9), (
         "no FAULT while the reports were late; at the first report stamped the timeout after the engage")
+
+
+def test_the_brake_counts_as_free_only_on_a_report_made_after_the_release() -> None:
+    """A brake that reports late (a realtime brake node starved of CPU) while a stale-force FAULT clamps it and
+    clears: its last report, made before the clamp, says 0 N·m. The motion resumes only on a report stamped after
+    the release (before, it resumed at once against the clamped brake: the driver lost steps and the FAULT
+    latched, as in the realtime respawn re-grasp of test_faults.py)."""
+    controller = GraspController()
+    plant = Surrogate(stiffness=20.0, contact_angle=10.0)
+    run(controller, plant, 0.05)
+    controller.set_target(20.0)
+    run(controller, plant, 0.1)
+    assert plant.brake_torque == 0.0 and controller.state is S.CLOSING
+    stalled = plant.time
+    late_until = stalled + 0.3  # the brake's reports stay at the last one made before the stall
+    plant.freeze_sensor()
+    states, released_at, moved_at = [], None, None
+    for _ in range(1500):
+        seen = plant.inputs()
+        if seen.time < late_until:
+            seen = dataclasses.replace(seen, brake_torque=0.0, brake_stamp=stalled - plant.dt)
+        if seen.time >= stalled + 0.2:
+            plant.unfreeze_sensor()
+        held = plant.angle
+        cmd = controller.step(seen)
+        states.append(cmd.state)
+        if released_at is None and states.count(S.FAULT) and not cmd.brake_engaged:
+            released_at = seen.time
+        plant.advance(cmd)
+        if released_at is not None and moved_at is None and plant.angle > held + 1e-9:
+            moved_at = seen.time
+        if cmd.state is S.HOLDING:
+            break
+    assert S.FAULT in states and released_at is not None and moved_at is not None, states[-1:]
+    assert moved_at >= late_until, f"moved at {moved_at:.3f} s on a report from before the release"
+    assert plant.fights == 0 and plant.lost_steps == 0
+    assert states[-1] is S.HOLDING, states[-1]

@@ -27,7 +27,7 @@ class Unlock(Enum):
 class Actuators:
     """What the controller commands the coils and the brake to, and since when (sim time [s])."""
 
-    __slots__ = ("brake_free", "brake_on", "brake_since", "brake_torque", "motor_on", "motor_since")
+    __slots__ = ("brake_free", "brake_on", "brake_reported", "brake_since", "brake_torque", "motor_on", "motor_since")
 
     def __init__(self) -> None:
         self.motor_on = False
@@ -39,6 +39,8 @@ class Actuators:
         """The brake has reported no torque since it was last released."""
         self.brake_torque = 0.0
         """The brake's latest holding-torque report [N·m]."""
+        self.brake_reported = 0.0
+        """The time that report describes [s]."""
 
     @property
     def energised(self) -> bool:
@@ -57,23 +59,34 @@ class Actuators:
         if on:
             self.brake_free = False
 
+    def report(self, torque: float, reported: float) -> None:
+        """The brake's holding torque [N·m] as it was at time ``reported`` [s]."""
+        self.brake_torque = torque
+        self.brake_reported = reported
+
+    @property
+    def reported_since_command(self) -> bool:
+        """The latest brake report describes a time after the last brake command. Only such a report tells
+        whether that command took effect: one from before it (a brake that reports late) may still show the
+        torque, or the lack of it, of the command before."""
+        return self.brake_reported > self.brake_since
+
     def holds(self, t: float, p: GraspParams) -> bool:
-        """The brake was commanded on ``brake_engage_wait`` ago or more and reports holding torque."""
-        return (self.brake_on and t - self.brake_since >= p.brake_engage_wait
+        """The brake was commanded on ``brake_engage_wait`` ago or more and reports holding torque since."""
+        return (self.brake_on and t - self.brake_since >= p.brake_engage_wait and self.reported_since_command
                 and self.brake_torque >= p.brake_holding_torque)
 
-    def unlock(self, t: float, brake_torque: float, p: GraspParams, reported: float | None = None) -> Unlock:
-        """One step of the release: motor on at the held angle, brake released after the lead, wait for zero
-        brake torque (``brake_torque``, the report of this step, which describes time ``reported``: ``t`` if not
-        given; the release timeout is judged in it)."""
+    def unlock(self, t: float, p: GraspParams) -> Unlock:
+        """One step of the release: motor on at the held angle, brake released after the lead, wait for a report
+        of no brake torque since the release (the release timeout is judged in the report's time)."""
         self.set_motor(True, t)
         if self.brake_on:
             if t - self.motor_since >= p.brake_release_lead:
                 self.set_brake(False, t)
             return Unlock.WAIT
-        if brake_torque <= p.brake_free_torque:
+        if self.reported_since_command and self.brake_torque <= p.brake_free_torque:
             self.brake_free = True
             return Unlock.FREE
-        if (t if reported is None else reported) - self.brake_since >= p.brake_release_timeout:
+        if self.brake_reported - self.brake_since >= p.brake_release_timeout:
             return Unlock.TIMEOUT
         return Unlock.WAIT

@@ -18,6 +18,7 @@ from prosthesis_control.interface import (
     GraspDiagnostics,
     GraspInputs,
     GraspState,
+    brake_time,
     clamped_target,
 )
 from prosthesis_control.measured import Measured
@@ -150,7 +151,7 @@ class GraspCore:
         self._estimator.track(self._m.angle, dt)
         stale = self._m.stale(t, p.sensor_timeout)
 
-        self._act.brake_torque = inputs.brake_torque
+        self._act.report(inputs.brake_torque, brake_time(inputs))
         if self._state is GraspState.FAULT and not FAULTS[self._fault_kind].latched and not stale:
             self._resume_after_fault()
         if self._pending is not None:

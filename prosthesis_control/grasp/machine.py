@@ -34,7 +34,7 @@ class GraspController(GraspCore):
             # hold the rotor where it is until the brake is free: a controller (re)started with the finger closed
             # must not drive against the brake (the motor slips steps and the controller loses its angle)
             self._command = self._m.angle
-            if self._act.unlock(inputs.time, inputs.brake_torque, p, brake_time(inputs)) is Unlock.WAIT:
+            if self._act.unlock(inputs.time, p) is Unlock.WAIT:
                 return
             self._phase = Phase.ACTIVE
         if self._command > p.open_angle:
@@ -110,9 +110,8 @@ class GraspController(GraspCore):
             self._estimator.anchor(self._m.force)
             self._stall.reset()
         if self._phase is Phase.LOCK:
-            waited = t - self._act.brake_since
             reported = brake_time(inputs) - self._act.brake_since  # how long after the engage the report is
-            if waited >= p.brake_engage_wait and inputs.brake_torque >= p.brake_holding_torque:
+            if self._act.holds(t, p):
                 self._act.set_motor(False, t)
                 self._state = GraspState.HOLDING
                 self._reason = f"holding {self._m.force:.2f} N on the brake, motor off"
@@ -214,7 +213,7 @@ class GraspController(GraspCore):
     def _unlocked(self, inputs: GraspInputs, action: str) -> bool:
         """The UNLOCK phase of CLOSING and SQUEEZING: True once the brake is free (the motion then starts from the
         rotor's angle); a brake still holding after ``brake_release_timeout`` is a BRAKE_RELEASE FAULT."""
-        result = self._act.unlock(inputs.time, inputs.brake_torque, self.params, brake_time(inputs))
+        result = self._act.unlock(inputs.time, self.params)
         if result is Unlock.TIMEOUT:
             self._count("brake_timeouts")
             self._fault(FaultKind.BRAKE_RELEASE,
@@ -228,7 +227,7 @@ class GraspController(GraspCore):
     def _step_releasing(self, inputs: GraspInputs, dt: float) -> None:
         p = self.params
         if self._phase is Phase.UNLOCK:
-            result = self._act.unlock(inputs.time, inputs.brake_torque, p, brake_time(inputs))
+            result = self._act.unlock(inputs.time, p)
             if result is Unlock.WAIT:
                 return
             if result is Unlock.TIMEOUT:
