@@ -595,3 +595,31 @@ def test_the_brake_counts_as_free_only_on_a_report_made_after_the_release() -> N
     assert moved_at >= late_until, f"moved at {moved_at:.3f} s on a report from before the release"
     assert plant.fights == 0 and plant.lost_steps == 0
     assert states[-1] is S.HOLDING, states[-1]
+
+
+@pytest.mark.parametrize("start", ["power-up on a held finger", "release of a hold"])
+def test_a_brake_that_does_not_free_is_waited_for_before_opening(start: str) -> None:
+    """A brake that has not heard the release (a controller respawned on a held finger, its brake/command not
+    matched yet) still holds 0.5 s after it: the rotor is held where it is, one ``brake_timeouts`` is counted and
+    the reason says so, and the finger opens once the brake frees. (It opened anyway after
+    ``brake_release_timeout``: against the brake the motor lost steps, and the next grasp squeezed blind.)"""
+    controller = GraspController()
+    if start == "power-up on a held finger":
+        plant = Surrogate(stiffness=20.0, angle=4.0)
+    else:
+        controller, plant, _ = grasp(20.0)
+        assert controller.state is S.HOLDING
+        controller.set_target(0.0)
+    held, deaf_until = plant.angle, plant.time + 0.5
+    trace = Trace()
+    while plant.time < deaf_until:
+        cmd = controller.step(plant.inputs())
+        trace.state.append(cmd.state)
+        plant.advance(dataclasses.replace(cmd, brake_engaged=True))  # the brake does not hear the release
+        assert plant.angle == held and plant.fights == 0, f"moved against the brake at {plant.time:.3f} s"
+    assert controller.diagnostics.brake_timeouts == 1
+    assert "waiting for it to free before opening" in cmd.reason, cmd.reason
+    run_until(controller, plant, S.OPEN, 2.0, trace)
+    run(controller, plant, 0.5, trace)
+    assert controller.state is S.OPEN and abs(plant.angle - controller.params.open_angle) < 1e-6
+    assert plant.fights == 0 and plant.drops == 0

@@ -95,6 +95,7 @@ class GraspCore:
         self._waiting = ""
         self._act = Actuators()
         self._contact_samples = 0
+        self._release_overdue = False
         self._settle_since: float | None = None
         self._below_band_since: float | None = None
         self._overforce_since: float | None = None
@@ -232,6 +233,7 @@ class GraspCore:
         self._settle_since = None
         self._below_band_since = None
         self._contact_samples = 0
+        self._release_overdue = False
         self._stall.reset()
         if not keep_command:
             self._command = self._m.angle

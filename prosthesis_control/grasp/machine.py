@@ -31,10 +31,7 @@ class GraspController(GraspCore):
     def _step_open(self, inputs: GraspInputs, dt: float) -> None:
         p = self.params
         if self._phase is Phase.UNLOCK:
-            # hold the rotor where it is until the brake is free: a controller (re)started with the finger closed
-            # must not drive against the brake (the motor slips steps and the controller loses its angle)
-            self._command = self._m.angle
-            if self._act.unlock(inputs.time, p) is Unlock.WAIT:
+            if not self._freed_to_open(inputs):
                 return
             self._phase = Phase.ACTIVE
         if self._command > p.open_angle:
@@ -224,18 +221,25 @@ class GraspController(GraspCore):
         self._command = self._m.angle
         return True
 
+    def _freed_to_open(self, inputs: GraspInputs) -> bool:
+        """The UNLOCK phase of OPEN and RELEASING: the rotor held where it is until the brake is free. A brake
+        still holding ``brake_release_timeout`` after the release is waited for, said in the reason and counted
+        once: opening against it would lose steps, and the driver's position with them (a controller respawned
+        on a held finger whose release the brake has not heard yet; the next grasp then squeezed blind)."""
+        self._command = self._m.angle
+        result = self._act.unlock(inputs.time, self.params)
+        if result is Unlock.TIMEOUT and not self._release_overdue:
+            self._release_overdue = True
+            self._count("brake_timeouts")
+            self._reason = (f"brake still reports {inputs.brake_torque:.3f} N*m after release timeout: "
+                            "waiting for it to free before opening")
+        return result is Unlock.FREE
+
     def _step_releasing(self, inputs: GraspInputs, dt: float) -> None:
         p = self.params
         if self._phase is Phase.UNLOCK:
-            result = self._act.unlock(inputs.time, p)
-            if result is Unlock.WAIT:
+            if not self._freed_to_open(inputs):
                 return
-            if result is Unlock.TIMEOUT:
-                self._count("brake_timeouts")
-                self._act.brake_free = True
-                self._reason = (
-                    f"brake still reports {inputs.brake_torque:.3f} N*m after release timeout: opening anyway"
-                )
             self._phase = Phase.ACTIVE
             self._command = self._m.angle
             self._stall.reset()
