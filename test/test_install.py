@@ -22,12 +22,12 @@ from typing import Any
 
 import pytest
 import rclpy
-from conftest import wait_for
+from conftest import survivors, wait_for
 from rclpy.context import Context
 from rclpy.utilities import try_shutdown
 
 from prosthesis_base.errors import ConfigError
-from prosthesis_base.ros.runtime import make_executor
+from prosthesis_base.ros.runtime import SHUTDOWN_TIMEOUT_S, make_executor
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -104,10 +104,13 @@ def every_node_answers_and_ends_cleanly(start: Start, tmp: Path) -> None:
         for proc in procs.values():
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGINT)
+    # the native stacks of a node still shutting down as its watchdog's deadline nears: where it hangs, if it does
+    wait_for(lambda: all(proc.poll() is not None for proc in procs.values()), SHUTDOWN_TIMEOUT_S - 2.0)
+    hung = survivors([proc.pid for proc in procs.values()])
     for name, proc in procs.items():
         code = proc.wait(60)
         text = (tmp / f"{name}.log").read_text(errors="replace")
-        assert code == 0 and not any(b in text for b in BROKEN), f"{name}: exit code {code}\n{text}"
+        assert code == 0 and not any(b in text for b in BROKEN), f"{name}: exit code {code}\n{text}\n{hung}"
     assert (tmp / "recorded" / "metadata.yaml").is_file(), "the recorder closed its bag"
 
 

@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import alive, child_pids, stop_process, survivors, wait_for
+from conftest import alive, child_pids, failed_runs, stop_process, survivors, wait_for
 
 from prosthesis_base.ros.runtime import SHUTDOWN_TIMEOUT_S
 
@@ -67,3 +67,23 @@ def test_stress_ctrl_c_of_a_lockstep_plant_ends_every_node_cleanly(cpu_hogs: Non
             failures.append((k, problem))
     print(f"\n{len(failures)} of {RUNS} Ctrl-C runs did not end cleanly")
     assert not failures, failures
+
+
+
+def every_node_ends_cleanly(run_dir: Path) -> None:
+    """test_install's start of every node executable at once, each answering a parameter call, then one Ctrl-C
+    for all: each exits 0 with no traceback (a teardown that hangs ends with the shutdown watchdog's stacks and
+    exit code 1)."""
+    from test_install import every_node_answers_and_ends_cleanly, popen
+
+    env = dict(os.environ)
+    every_node_answers_and_ends_cleanly(lambda name, args, log: popen([str(BIN / name), *args], log, env, run_dir),
+                                        run_dir)
+
+
+@pytest.mark.timeout(3600)
+def test_stress_every_node_started_at_once_ends_cleanly_on_one_ctrl_c(cpu_hogs: None, ros_domain: int,
+                                                                      tmp_path: Path) -> None:
+    """The CI failure of test_install.py, RUNS times: sim_clock hung in rclpy's destroy_node after the Ctrl-C."""
+    failed = failed_runs(RUNS, tmp_path, every_node_ends_cleanly)
+    assert not failed, failed
