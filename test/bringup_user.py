@@ -181,6 +181,10 @@ class Observer:
         """``name``'s reports: level, message, values, wall time heard."""
         return [(lvl, m, v, w) for n, lvl, m, v, w in list(self.diagnostics) if n == name]
 
+    def brake_trips(self) -> int:
+        """How often the brake's watchdog engaged it for want of brake/command (its newest report)."""
+        return max((int(v.get("watchdog_trips", "0")) for _, _, v, _ in self.status(f"{NS}/brake")), default=0)
+
     def errors(self, name: str) -> list[str]:
         """The distinct ERROR messages ``name`` reported, in order."""
         return list(dict.fromkeys(m for lvl, m, _, _ in self.status(name) if lvl == 2))
@@ -207,7 +211,8 @@ class Observer:
         """Grasp ``force`` and wait until HOLDING has lasted 0.1 s of sim time; the sim time it started."""
         self.grasp(force)
         assert self.wait(lambda: self.state == "HOLDING", timeout), (
-            f"never HOLDING: {self.states}; the controller's errors: {self.errors(f'{NS}/grasp_controller')}")
+            f"never HOLDING: {self.states}; the controller's errors: {self.errors(f'{NS}/grasp_controller')}; "
+            f"the brake's watchdog trips: {self.brake_trips()}")
         held_at = self.now
         assert self.wait(lambda: self.now >= held_at + 0.1, 60.0), "the clock stopped while HOLDING"
         return held_at

@@ -238,12 +238,14 @@ def test_controller_killed_while_closing_the_watchdog_engages_the_brake(ros_doma
 @dataclass
 class Regrasp:
     """What a user saw after a respawned force_sensor: the wall time from the sensor's first reading to HOLDING
-    (None: no HOLD within :data:`REGRASP_WALL`), the grip then, the states and the controller's fault messages."""
+    (None: no HOLD within :data:`REGRASP_WALL`), the grip then, the states, the controller's fault messages and how
+    often the brake's watchdog engaged it for want of brake/command since the kill."""
 
     held_after: float | None
     grip: float
     states: list[str]
     faults: list[str]
+    brake_trips: int = 0
 
 
 class StampObserver(Observer):
@@ -277,6 +279,7 @@ def regrasp_after_sensor_respawn(tmp_path: Path, mode: str, resend: bool) -> Reg
     with observed_bringup(tmp_path, "--respawn", "--mode", mode) as (bringup, obs):
         obs.hold(TARGET)
         old = bringup.pid("force_sensor")
+        trips = obs.brake_trips()
         killed = bringup.signal("force_sensor", signal.SIGKILL)
         assert obs.wait(lambda: bringup.pid("force_sensor") not in (None, old), 60.0), bringup.lines
         spawned = time.monotonic()
@@ -299,11 +302,12 @@ def regrasp_after_sensor_respawn(tmp_path: Path, mode: str, resend: bool) -> Reg
         if held is not None:  # the grip once the brake holds and the motor is off: 0.2 s of sim into HOLDING
             obs.wait(lambda: obs.now >= held[0] + 0.2, 60.0)
         grip = obs.contact.last()
+        trips = obs.brake_trips() - trips
         code = bringup.stop()
     assert code == 1 and bringup.said(f"{SENSOR}: exited 1 time(s) (SIGKILL), respawned 1 time(s)"), bringup.lines
     faults = sorted({m for lvl, m, _, w in obs.status(CONTROLLER) if lvl == 2 and w >= killed})
     return Regrasp(None if held is None else held[2] - back, float(grip), [s for _, s, w in obs.states
-                                                                           if w >= killed], faults)
+                                                                           if w >= killed], faults, trips)
 
 
 @pytest.mark.graph
@@ -355,13 +359,13 @@ def realtime_grasp_at_defaults(tmp_path: Path) -> str:
     no watchdog trip during the grasp, else what went wrong (states, the controller's faults, the brake's trips,
     the longest steps of the controller and the brake)."""
     with observed_bringup(tmp_path, "--mode", "realtime") as (bringup, obs):
-        before = brake_trips(obs)  # the brake held anyway before the grasp: a trip then changed nothing
+        before = obs.brake_trips()  # the brake held anyway before the grasp: a trip then changed nothing
         obs.grasp(TARGET)
         obs.wait(lambda: obs.state in ("HOLDING", "FAULT"), 240.0)
         settled = time.monotonic()  # a brake report made after the grasp settled counts every trip before
         reported = lambda: all(any(w > settled + 0.1 for *_, w in obs.status(n)) for n in (BRAKE, CONTROLLER))  # noqa: E731
         assert obs.wait(reported, 30.0), f"no brake and controller reports after the grasp: {obs.states}"
-        trips = brake_trips(obs) - before
+        trips = obs.brake_trips() - before
         faults = sorted({f"{m} {v.get('fault_clear', '')}" for lvl, m, v, _ in obs.status(CONTROLLER) if lvl == 2})
         states = [s for _, s, _ in obs.states]
         bringup.stop()
@@ -369,11 +373,6 @@ def realtime_grasp_at_defaults(tmp_path: Path) -> str:
         return ""
     steps = {name: longest_gap(rows.rows) for name, rows in (("controller", obs.motor_command), ("brake", obs.brake))}
     return f"states {states}, watchdog trips {trips}, faults {faults}, longest steps [s] {steps}"
-
-
-def brake_trips(obs: Observer) -> int:
-    """The brake's watchdog trips in its newest report."""
-    return max((int(v.get("watchdog_trips", "0")) for _, _, v, _ in obs.status(BRAKE)), default=0)
 
 
 def longest_gap(rows: list[tuple[float, Any, float]]) -> float:
