@@ -254,8 +254,8 @@ def grasp_series(bag: Path) -> dict[str, np.ndarray]:
 
 def lockstep_run(tmp: Path, name: str) -> tuple[str, dict[str, np.ndarray]]:
     bag, logs = tmp / f"{name}_bag", tmp / f"{name}_logs"
-    plant = start([str(BIN / "prosthesis"), "bringup", "--no-controller", "--participant", "/my_controller",
-                   "--record", str(bag), "--log-dir", str(logs)], tmp / f"{name}_bringup.log")
+    plant = start([str(BIN / "prosthesis"), "bringup", "--composed", "--no-controller", "--participant",
+                   "/my_controller", "--record", str(bag), "--log-dir", str(logs)], tmp / f"{name}_bringup.log")
     try:
         out = run_example(tmp, "--target", "10", "--hold", "0.2")
     finally:
@@ -284,7 +284,7 @@ def test_the_example_controller_joins_the_lockstep_and_its_runs_are_bit_identica
 def test_diagnostics_of_a_lockstep_bag_are_all_in_simulation_time(ros_domain: int, tmp_path: Path) -> None:
     """sim_clock included (it used to stamp wall time while every other node stamped simulation time)."""
     bag, logs = tmp_path / "bag", tmp_path / "logs"
-    plant = start([str(BIN / "prosthesis"), "bringup", "--record", str(bag), "--duration", "2.5",
+    plant = start([str(BIN / "prosthesis"), "bringup", "--composed", "--record", str(bag), "--duration", "2.5",
                    "--log-dir", str(logs)], tmp_path / "bringup.log")
     try:
         assert plant.wait(300) == 0, (tmp_path / "bringup.log").read_text()
