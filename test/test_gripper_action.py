@@ -320,7 +320,8 @@ def _record(folder: Path, through_action: bool, monkeypatch: pytest.MonkeyPatch)
         monkeypatch.setattr(graph_run, "Commander", gripper_user.GoalCommander)
     scenario = Scenario(duration=SCENARIO_DURATION, commands=SCENARIO_COMMANDS, name="gripper_action")
     bag = folder / "bag"
-    run = record_scenario(GraphSpec(record=str(bag), log_dir=str(folder / "logs")), scenario, deadline=240.0)
+    run = record_scenario(GraphSpec(composed=True, record=str(bag), log_dir=str(folder / "logs")), scenario,
+                          deadline=240.0)
     monkeypatch.undo()
     return bag, run
 
