@@ -49,7 +49,7 @@ def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int
     # brake-release limits now and then (it FAULTs, as it should): this test is about the mode, so it allows
     # the controller longer timeouts
     patient = {"sensor_timeout": 1.0, "brake_release_timeout": 1.0, "brake_engage_timeout": 1.0}
-    spec = GraphSpec(mode="realtime", overrides={"grasp_controller": patient})
+    spec = GraphSpec(mode="realtime", composed=True, overrides={"grasp_controller": patient})
     run = run_scenario(spec, Scenario(duration=1.5, commands=((0.05, 20.0),)), deadline=60)
     watch = run.commanders["/finger"].watch
     assert watch.states[:2] == ["OPEN", "CLOSING"], "a grasp/command starts closing in realtime mode too"
