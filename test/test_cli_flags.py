@@ -1,9 +1,10 @@
 """The `prosthesis` CLI flags end to end: record --topics/--all/SIGTERM, replay --topics/--remap/--loop/
 --start-offset, bag repair of a SIGKILLed recording and of a non-bag, bringup on SIGTERM and with --record.
 
-Every test runs the real console script in a subprocess on the test's own ROS domain (loopback only) and
-talks to it from an rclpy node of its own; waits are conditions with deadlines, assertions are on content,
-counts and exit codes (never on wall-clock durations or rates).
+Every test runs the real console script in a subprocess; a graph test (``graph``) on the test's own ROS domain
+(loopback only), talking to it from an rclpy node of its own. The tests that start no node (bag repair of a bag
+on disk, the --set parser, the in-process bench) are ROS-free and run beside the graph tests. Waits are conditions
+with deadlines, assertions are on content, counts and exit codes (never on wall-clock durations or rates).
 """
 
 from __future__ import annotations
@@ -33,8 +34,6 @@ from rclpy.serialization import serialize_message
 from prosthesis_stack.bags.reader import BagError, open_bag, storage_files
 from prosthesis_stack.bags.repair import repair_bag
 from prosthesis_stack.bags.writer import BagWriter, make_qos
-
-pytestmark = pytest.mark.graph
 
 PROSTHESIS = str(Path(sys.executable).parent / "prosthesis")
 #: deep enough that no test publishes more: "every message arrives" is then a property of the code under test
@@ -177,6 +176,7 @@ def published(out: str) -> tuple[int, int]:
 # -- prosthesis record ---------------------------------------------------------------------------------------
 
 
+@pytest.mark.graph
 def test_record_topics_records_only_the_named_topics(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -208,6 +208,7 @@ def test_record_topics_records_only_the_named_topics(
     assert f"bag_recorder: {2 * n} messages on 2 topics" in out, out
 
 
+@pytest.mark.graph
 def test_record_all_records_a_topic_outside_the_contract(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -232,6 +233,7 @@ def test_record_all_records_a_topic_outside_the_contract(
     assert "/diagnostics" in topics, "--all records the other topics of the graph too"
 
 
+@pytest.mark.graph
 def test_record_stopped_with_sigterm_closes_a_readable_bag(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -271,6 +273,7 @@ def test_record_stopped_with_sigterm_closes_a_readable_bag(
 # -- prosthesis replay ---------------------------------------------------------------------------------------
 
 
+@pytest.mark.graph
 def test_replay_topics_publishes_only_the_named_topics(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -294,6 +297,7 @@ def test_replay_topics_publishes_only_the_named_topics(
     assert state == [], "a topic that was not named is not published"
 
 
+@pytest.mark.graph
 def test_replay_remap_publishes_on_the_new_name(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -316,6 +320,7 @@ def test_replay_remap_publishes_on_the_new_name(
     assert original == [], "nothing is published on the recorded name"
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize("flag", [["--topics", "/finger/grasp/comand"], ["--remap", "/fingr/grasp/command:=/x"]])
 def test_replay_refuses_a_topic_the_bag_does_not_hold(ros_domain: int, tmp_path: Path, flag: list[str]) -> None:
     """A misspelt topic is a one-line error with exit code 2 (it would otherwise replay nothing, silently)."""
@@ -327,6 +332,7 @@ def test_replay_refuses_a_topic_the_bag_does_not_hold(ros_domain: int, tmp_path:
     assert "not in the bag" in lines[0] and "/finger/grasp/command" in lines[0], lines[0]
 
 
+@pytest.mark.graph
 def test_replay_loop_plays_the_bag_again_until_sigint(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -352,6 +358,7 @@ def test_replay_loop_plays_the_bag_again_until_sigint(
     assert got == [i % n for i in range(messages)], "pass after pass, every message, in bag order"
 
 
+@pytest.mark.graph
 def test_replay_start_offset_skips_the_messages_before_it(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -373,6 +380,7 @@ def test_replay_start_offset_skips_the_messages_before_it(
 # -- prosthesis bag repair -----------------------------------------------------------------------------------
 
 
+@pytest.mark.graph
 def test_bag_repair_makes_a_sigkilled_recording_readable(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
 ) -> None:
@@ -492,6 +500,7 @@ def _wait_for_sim_time(probe: Probe, seconds: float) -> None:
         f"the bring-up steps the simulation (/clock at {latest[0] / 1e9} s)")
 
 
+@pytest.mark.graph
 @pytest.mark.slow
 def test_bringup_stops_every_child_on_sigterm(probe: Probe, procs: list[subprocess.Popen[str]]) -> None:
     proc = subprocess.Popen([PROSTHESIS, "bringup"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -506,6 +515,7 @@ def test_bringup_stops_every_child_on_sigterm(probe: Probe, procs: list[subproce
     assert not (left := survivors(children)), f"no node process outlives the bring-up:\n{left}"
 
 
+@pytest.mark.graph
 @pytest.mark.slow
 def test_bringup_record_closes_a_bag_of_every_step_on_sigint(
     probe: Probe, procs: list[subprocess.Popen[str]], tmp_path: Path
@@ -553,6 +563,7 @@ TYPOS = {  # the mistyped item -> what the refusal must say: the unknown name, t
 }
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize("typo", sorted(TYPOS))
 @pytest.mark.parametrize("command", sorted(SET_COMMANDS))
 def test_a_mistyped_set_exits_2_naming_the_valid_names(ros_domain: int, tmp_path: Path, command: str,
@@ -598,6 +609,7 @@ def test_the_valid_spelling_is_parsed_with_the_parameters_type() -> None:
     assert isinstance(got["grasp_controller"]["close_speed"], float)
 
 
+@pytest.mark.graph
 def test_realtime_bringup_refuses_use_sim_time_true(ros_domain: int) -> None:
     """Realtime nodes run on the wall clock: ``use_sim_time = true`` is refused before anything starts."""
     out = subprocess.run([PROSTHESIS, "bringup", "--mode", "realtime", "--duration", "0.05", "--set",
@@ -607,6 +619,7 @@ def test_realtime_bringup_refuses_use_sim_time_true(ros_domain: int) -> None:
     assert "/finger/brake: use_sim_time = true in mode realtime" in out.stderr, out.stderr
 
 
+@pytest.mark.graph
 @pytest.mark.parametrize(("flag", "expected"), [
     ("forcesensor=respawn", "unknown node 'forcesensor'; the nodes are bag_recorder, brake, force_sensor"),
     ("force_sensor=restart", "action = restart: must be one of continue, respawn, shutdown"),
