@@ -17,7 +17,7 @@ import yaml
 from prosthesis_base import config
 from prosthesis_base.frames import PALM, frame_id, frame_prefix
 from prosthesis_base.params import from_mapping
-from prosthesis_sim.models.finger import FingerParams
+from prosthesis_sim.models.kinematics.params import FingerParams
 from prosthesis_sim.models.urdf import finger_urdf
 
 DESCRIBED_BY = "phalanx_dynamics"

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from prosthesis_base.frames import FINGERTIP, FINGERTIP_SENSOR, MOTOR_SHAFT, PALM
 from prosthesis_base.params import param, require, validate
-from prosthesis_sim.models.finger import FingerParams
+from prosthesis_sim.models.kinematics.params import FingerParams
 from prosthesis_sim.models.phalanx import LinkInertia, links_from_params
 
 ROBOT_NAME = "prosthesis_finger"
