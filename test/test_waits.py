@@ -207,8 +207,9 @@ def test_a_split_graph_without_a_clock_says_so_on_the_console_and_in_the_log(ros
 
 
 def run_slower_controller(tmp_path: Path, until: int) -> list[tuple[int, float, float, float]]:
-    """The plant with /my_controller stepping every SLOWER; what the controller stepped with up to ``until``."""
-    with bringup(tmp_path, "--no-controller", "--participant", "/my_controller") as b, \
+    """The plant (composed: the test is about the lockstep protocol, not processes) with /my_controller stepping
+    every SLOWER; what the controller stepped with up to ``until``."""
+    with bringup(tmp_path, "--composed", "--no-controller", "--participant", "/my_controller") as b, \
             spun(MyController) as (s, (controller,)):
         assert isinstance(controller, MyController)
         reached = wait_for(lambda: s.error is not None or (controller.participant.t_prev is not None
@@ -233,8 +234,14 @@ def test_a_controller_that_announces_a_later_time_ref_keeps_the_graph_running_an
 @pytest.mark.slow
 @pytest.mark.parametrize("leave", ["never again", "clean exit"])
 def test_leaving_the_lockstep_never_freezes_the_rest(ros_domain: int, tmp_path: Path, leave: str) -> None:
+    """The plant composed (the controller, leaving, is a process of its own): the test is about the lockstep."""
+    leaving_the_lockstep(tmp_path, leave, composed=True)
+
+
+def leaving_the_lockstep(tmp_path: Path, leave: str, *, composed: bool) -> None:
     last = 20 * MS if leave == "never again" else None
-    with bringup(tmp_path, "--no-controller", "--participant", "/my_controller") as b, \
+    layout = ["--composed"] if composed else []
+    with bringup(tmp_path, *layout, "--no-controller", "--participant", "/my_controller") as b, \
             spun(ClockWatch) as (_, (watch,)):
         assert isinstance(watch, ClockWatch)
         with spun(lambda c: MyController(c, last_step=last)) as (s, (controller,)):
@@ -303,7 +310,7 @@ def test_stress_a_controller_that_leaves_gets_going_every_time(cpu_hogs: None, r
     """Each way of leaving 6 times beside two CPU hogs. The driver once kept a first answer for the producers of a
     skipped input given before discovery had found /my_controller (none), and later one naming its node
     ``_NODE_NAME_UNKNOWN_`` (discovery had matched the publisher before its node's name): either way it waited for
-    good for a command the controller, skipping to its announced tick, would not send."""
-    failed = failed_runs(6, tmp_path, lambda folder: test_leaving_the_lockstep_never_freezes_the_rest(
-        ros_domain, folder, leave))
+    good for a command the controller, skipping to its announced tick, would not send. The plant one process per
+    node, as when the flake showed."""
+    failed = failed_runs(6, tmp_path, lambda folder: leaving_the_lockstep(folder, leave, composed=False))
     assert not failed, failed
