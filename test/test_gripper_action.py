@@ -144,7 +144,7 @@ def test_send_goal_against_the_bringup_holds_max_effort(mode: str, action_type: 
     params = tmp_path / "patient.yaml"
     params.write_text(PATIENT)
     observer = Observer()
-    bringup = Bringup(tmp_path, "--mode", mode, "--params-file", str(params))
+    bringup = Bringup(tmp_path, "--composed", "--mode", mode, "--params-file", str(params))  # not about processes
     try:
         if mode == "realtime":  # a realtime node steps once its inputs come: a goal then meets a turning rotor
             from diagnostic_msgs.msg import DiagnosticArray
