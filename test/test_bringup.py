@@ -44,6 +44,7 @@ EXECUTABLES = ("stepper_driver", "brake", "phalanx_dynamics", "force_sensor", "g
                "bag_recorder", "bag_player", "prosthesis")
 
 
+@pytest.mark.slow
 def test_realtime_mode_runs_the_same_topics_on_wall_clock_timers(ros_domain: int) -> None:
     # a loaded machine delays wall-clock messages beyond the controller's 50 ms stale-sensor and 150 ms
     # brake-release limits now and then (it FAULTs, as it should): this test is about the mode, so it allows
@@ -73,6 +74,7 @@ def test_a_hand_of_fingers_runs_in_separate_namespaces(ros_domain: int) -> None:
         assert len(commander.watch.series["contact_force"].t) > 400, f"{ns} publishes its own contract topics"
 
 
+@pytest.mark.slow
 def test_the_plant_alone_follows_an_external_controller(context: Context) -> None:
     """--no-controller: a user's controller on motor/command and brake/command drives the plant.
 
@@ -105,6 +107,7 @@ def test_the_plant_alone_follows_an_external_controller(context: Context) -> Non
         assert not graph.failed()
 
 
+@pytest.mark.slow
 def test_bringup_cli_stops_every_child_on_sigint(ros_domain: int, tmp_path: Path) -> None:
     proc = subprocess.Popen([str(BIN / "prosthesis"), "bringup"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             start_new_session=True)
@@ -188,6 +191,7 @@ def test_launch_files_compile_and_take_their_nodes_from_the_graph() -> None:
         assert (BIN / name).exists(), f"{name} is a console script of the package"
 
 
+@pytest.mark.slow
 def test_demo_grasps_records_summarises_and_plots(ros_domain: int, tmp_path: Path,
                                                   capfd: pytest.CaptureFixture[str]) -> None:
     """`make demo`'s job, shortened (composed graph, 0.2 s hold): exit 0 only if the grasp ended OPEN; the run
