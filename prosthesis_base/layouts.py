@@ -35,5 +35,7 @@ MOTOR_DRIVER = JointLayout("motor/driver", ("commanded", "load_angle", "lost_ste
 """position only: micro-step commanded rotor angle [rad], electrical load angle [rad], full steps lost so far."""
 LOST_STEPS = MOTOR_DRIVER.index("lost_steps")
 """The index of the lost-step count in ``motor/driver``'s position array."""
+COMMANDED = MOTOR_DRIVER.index("commanded")
+"""The index of the driver's commanded (step-count) rotor angle in ``motor/driver``'s position array."""
 
 LAYOUTS = (MOTOR, MOTOR_COMMAND, MOTOR_PHASES, MOTOR_DRIVER)

@@ -84,10 +84,14 @@ class GraspInputs:
     brake_torque: float
     """Holding torque the brake can apply right now [N·m]; 0 = released."""
     lost_steps: int
-    """Cumulative lost-step count of the driver."""
+    """Full steps the driver's step count is off the rotor by (0 until it loses steps)."""
     motor_stamp: float = -1.0
     """Time [s] the motor angle describes (its message's stamp; < 0: not known, taken as ``time``): the stall
     window is judged in it, so a plant that steps late is not a motor that does not move."""
+    motor_commanded: float = math.nan
+    """The rotor angle the driver's own step count stands for [rad] (NaN: not known). Once steps are lost it is
+    off the true rotor angle by the lost steps, and a target the driver is sent moves the rotor to the target
+    minus that offset."""
     brake_stamp: float = -1.0
     """Time [s] the brake torque describes (its message's stamp; < 0: not known, taken as ``time``): the brake's
     engage and release timeouts are judged in it, so a brake whose report comes late is not one that does not
@@ -100,6 +104,15 @@ class GraspInputs:
 def motor_time(inputs: GraspInputs) -> float:
     """The time the motor angle of ``inputs`` describes [s]: its stamp, or the step's time if not known."""
     return inputs.motor_stamp if inputs.motor_stamp >= 0.0 else inputs.time
+
+
+def driver_offset(inputs: GraspInputs) -> float:
+    """How far the driver's step count is off the rotor [rad], 0 while it has lost no steps (or does not say
+    where its count stands): added to a rotor-angle target, the driver moves the rotor to that target, not to the
+    target minus the steps it lost."""
+    if inputs.lost_steps > 0 and math.isfinite(inputs.motor_commanded) and math.isfinite(inputs.motor_angle):
+        return inputs.motor_commanded - inputs.motor_angle
+    return 0.0
 
 
 def brake_time(inputs: GraspInputs) -> float:

@@ -168,6 +168,7 @@ class Simulation:
             brake_torque=prev.brake.holding_torque,
             brake_stamp=prev.stamp_ns / NS_PER_S,
             lost_steps=prev.motor.lost_steps,
+            motor_commanded=prev.motor.commanded_angle,
         )
 
     def _apply_command(self, cmd: GraspCommand) -> None:

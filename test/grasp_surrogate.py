@@ -46,6 +46,9 @@ class Surrogate:
     motor_torque: float = 0.4
     """Stepper holding torque [N·m]: a brake holding more than this stops the rotor."""
     blocked_angle: float | None = None
+    step_offset: float = 0.0
+    """How far the driver's step count is off the rotor [rad] (steps it lost): the rotor goes to the commanded
+    target minus this, and the driver reports its count at the rotor angle plus this."""
 
     time: float = 0.0
     angle: float = 0.0
@@ -92,6 +95,7 @@ class Surrogate:
             motor_velocity=self.velocity,
             brake_torque=self.brake_torque,
             lost_steps=self.lost_steps,
+            motor_commanded=self.angle + self.step_offset,
         )
 
     def advance(self, cmd: GraspCommand) -> None:
@@ -99,12 +103,13 @@ class Surrogate:
         before = self.angle
         if cmd.motor_enabled:
             if self.brake_torque < self.motor_torque:
-                step = max(-cmd.speed_limit * dt, min(cmd.speed_limit * dt, cmd.motor_target - self.angle))
+                goal = cmd.motor_target - self.step_offset
+                step = max(-cmd.speed_limit * dt, min(cmd.speed_limit * dt, goal - self.angle))
                 moved = self.angle + step
                 if self.blocked_angle is not None:
                     moved = min(moved, max(self.angle, self.blocked_angle))
                 self.angle = moved
-            elif abs(cmd.motor_target - self.angle) > 0.01:
+            elif abs(cmd.motor_target - self.step_offset - self.angle) > 0.01:
                 self.fights += 1  # the motor is commanded to move against an engaged brake
         elif self.brake_torque < self.load_lever * self.true_force:
             self.drops += 1  # nothing holds the rotor: the rod spring back-drives it, the grip is lost

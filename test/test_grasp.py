@@ -623,3 +623,22 @@ def test_a_brake_that_does_not_free_is_waited_for_before_opening(start: str) -> 
     run(controller, plant, 0.5, trace)
     assert controller.state is S.OPEN and abs(plant.angle - controller.params.open_angle) < 1e-6
     assert plant.fights == 0 and plant.drops == 0
+
+
+def test_a_grasp_after_lost_steps_allows_for_the_drivers_offset() -> None:
+    """The driver lost steps while the finger was opening against a clamped brake (its watchdog engaged it for a
+    starved controller): its step count is 0.5 rad of rotor behind the rotor. A new grasp sent in contact must
+    squeeze from where the rotor is. (It commanded rotor angles as if the count were right: the driver moved the
+    rotor 0.5 rad further, 10 N more on this object at once, and in a realtime run the re-grasp of 25 N reached
+    75.8 N, an overforce FAULT.)"""
+    controller, plant, trace = grasp(20.0)
+    assert controller.state is S.HOLDING
+    plant.step_offset, plant.lost_steps = -0.5, 16
+    controller.set_target(25.0)
+    start = len(trace.time)
+    run_until(controller, plant, S.HOLDING, 1.5, trace)
+    run(controller, plant, 0.2, trace)
+    assert controller.state is S.HOLDING, trace.states_visited()[-3:]
+    assert max(trace.true_force[start:]) <= 25.0 + controller.params.force_tolerance
+    assert abs(plant.true_force - 25.0) <= controller.params.force_tolerance
+    assert plant.fights == 0 and plant.drops == 0

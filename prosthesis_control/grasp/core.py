@@ -20,6 +20,7 @@ from prosthesis_control.interface import (
     GraspState,
     brake_time,
     clamped_target,
+    driver_offset,
 )
 from prosthesis_control.measured import Measured
 from prosthesis_control.stall import StallMonitor
@@ -101,6 +102,8 @@ class GraspCore:
         self._overforce_since: float | None = None
         self._lost_base = 0
         self._lost_now = 0
+        self._offset_now = 0.0
+        self._driver_offset = 0.0
         self._stall.reset()
         self._estimator.reset(p.open_angle)
         self._counters = Counters()
@@ -148,6 +151,7 @@ class GraspCore:
         self._last_time = t
 
         self._lost_now = inputs.lost_steps
+        self._offset_now = driver_offset(inputs)
         fresh = self._m.ingest(inputs, self._counters)
         self._estimator.track(self._m.angle, dt)
         stale = self._m.stale(t, p.sensor_timeout)
@@ -237,6 +241,7 @@ class GraspCore:
         self._stall.reset()
         if not keep_command:
             self._command = self._m.angle
+        self._driver_offset = self._offset_now  # the steps lost so far are accounted for: the targets allow for them
         if state in (GraspState.CLOSING, GraspState.SQUEEZING):
             self._lost_base = self._lost_now
         if state is GraspState.SQUEEZING and self._phase is Phase.ACTIVE and not keep_command:
@@ -256,6 +261,7 @@ class GraspCore:
         self._phase = Phase.ACTIVE
         self._fault_angle = self._m.angle
         self._command = self._m.angle
+        self._driver_offset = self._offset_now  # held where it stands, whatever steps it lost
         if self._stopped(t):
             self._act.set_brake(True, t)
         self._act.set_motor(FAULTS[kind].needs_motor or not self._act.holds(t, self.params), t)
@@ -339,7 +345,7 @@ class GraspCore:
             speed = p.release_speed
         holding = state in (GraspState.SQUEEZING, GraspState.HOLDING, GraspState.FAULT)
         return GraspCommand(
-            motor_target=self._command,
+            motor_target=self._command + self._driver_offset,
             speed_limit=speed,
             motor_enabled=self._act.energised,
             brake_engaged=self._act.brake_on,

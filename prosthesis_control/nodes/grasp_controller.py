@@ -16,13 +16,14 @@ a reading at it is saturated.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, String
 
-from prosthesis_base.layouts import LOST_STEPS, MOTOR_COMMAND, MOTOR_DRIVER
+from prosthesis_base.layouts import COMMANDED, LOST_STEPS, MOTOR_COMMAND, MOTOR_DRIVER
 from prosthesis_base.params import specs
 from prosthesis_base.ros import diagnostics as diag
 from prosthesis_base.ros.intra import listened
@@ -134,6 +135,7 @@ class GraspControllerNode(ShellNode):
             motor_velocity=float(motor.velocity[0]) if motor is not None else 0.0,
             brake_torque=float(brake.wrench.torque.z) if brake is not None else 0.0,
             lost_steps=int(driver.position[LOST_STEPS]) if driver is not None else 0,
+            motor_commanded=float(driver.position[COMMANDED]) if driver is not None else math.nan,
             motor_stamp=stamp_to_ns(motor.header.stamp) / NS_PER_S if motor is not None else -1.0,
             brake_stamp=stamp_to_ns(brake.header.stamp) / NS_PER_S if brake is not None else -1.0,
             missing=self._missing(),
