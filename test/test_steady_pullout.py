@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 import pytest
 from doc_figures import assert_quoted
 
@@ -41,15 +42,19 @@ def _run(p: tuple[float, ...], mode: int, fast_share: float, auto: bool, omega: 
     t_acc = omega / acc
     micro = 0.5 * math.pi / (nr * micro_per_full)
     # chopper per phase: on (True) / off, when the current on-time began, when the off-time ends, when its fast
-    # part ends, whether the phase is open, its drive direction, and whether its last reference step fell
-    on = [True, True]
-    on_since = [0.0, 0.0]
-    off_end = [0.0, 0.0]
-    fast_end = [0.0, 0.0]
-    opened = [False, False]
-    direction = [1.0, 1.0]
-    fell = [False, False]
-    ref = [cur, 0.0]
+    # part ends, whether the phase is open, its drive direction, and whether its last reference step fell; arrays
+    # allocated once (a list built per step costs more than the step's arithmetic)
+    on = np.ones(2, dtype=np.bool_)
+    on_since = np.zeros(2)
+    off_end = np.zeros(2)
+    fast_end = np.zeros(2)
+    opened = np.zeros(2, dtype=np.bool_)
+    direction = np.ones(2)
+    fell = np.zeros(2, dtype=np.bool_)
+    ref = np.array([cur, 0.0])
+    new = np.empty(2)  # the references of a new micro-step
+    e = np.empty(2)  # the back-EMFs
+    i = np.empty(2)  # the phase currents
     k_last = 0
     t_end = t_load + rise + hold
     decay = math.exp(-R * STEP / L)
@@ -58,7 +63,7 @@ def _run(p: tuple[float, ...], mode: int, fast_share: float, auto: bool, omega: 
         k = math.floor(cmd / micro + 0.5)
         if k != k_last:
             phi = k * math.pi / (2.0 * micro_per_full)
-            new = [cur * math.cos(phi), cur * math.sin(phi)]
+            new[0], new[1] = cur * math.cos(phi), cur * math.sin(phi)
             for j in range(2):
                 if abs(abs(new[j]) - abs(ref[j])) > 1e-12:
                     fell[j] = abs(new[j]) < abs(ref[j])
@@ -68,8 +73,8 @@ def _run(p: tuple[float, ...], mode: int, fast_share: float, auto: bool, omega: 
                 ref[j] = new[j] if abs(new[j]) > 1e-12 else 0.0
             k_last = k
         x = nr * th
-        e = [-km * om * math.sin(x), km * om * math.cos(x)]
-        i = [ia, ib]
+        e[0], e[1] = -km * om * math.sin(x), km * om * math.cos(x)
+        i[0], i[1] = ia, ib
         for j in range(2):
             if mode == 0:
                 v = R * ref[j] + (L / tau) * (ref[j] - i[j])
