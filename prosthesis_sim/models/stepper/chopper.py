@@ -67,7 +67,7 @@ def bridge_constants(coef: Coefficients, shaft: Shaft) -> FloatArray:
                      shaft.cap_down, 1.0 if shaft.has_friction else 0.0, 0.0, 0.0])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def bridge_rates(k: FloatArray, ia: float, ib: float, th: float, om: float, va: float, vb: float,
                  ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover - compiled
     """Eq. (1) with the bridge voltages ``va``, ``vb`` held: ``(di_a, di_b, domega, p_in, p_friction, p_load)``;
@@ -138,13 +138,6 @@ def _zero_crossing(st: FloatArray, o: int, i: float) -> bool:  # pragma: no cove
     return False
 
 
-@numba.njit(cache=True)
-def _rk4(k: FloatArray, ia: float, ib: float, th: float, om: float, va: float, vb: float, h: float, r: float,
-         d: float) -> tuple[float, float, float, float, float, float, float, float, float]:  # pragma: no cover
-    """The kernels' RK4 step and energy increments (:func:`~.kernels.rk4_stages`) of the bridge's rates."""
-    return rk4_stages(bridge_rates, k, ia, ib, th, om, va, vb, h, r, d)
-
-
 #: what :func:`chopper_substeps` returns: ia, ib, th, om, t, the generator's position and velocity, the
 #: micro-step index and its references, the energies (in, friction, load, copper, viscous, diode), whether it
 #: stuck, and the mean bridge voltages
@@ -182,7 +175,7 @@ def chopper_substeps(k: FloatArray, st: FloatArray, n: int, h: float, ia: float,
         k[_OPEN_A] = 1.0 if st[_STATE] == OPEN else 0.0
         k[_OPEN_B] = 1.0 if st[b + _STATE] == OPEN else 0.0
         om_start = om
-        ia, ib, th, om, p, q, w, c, v = _rk4(k, ia, ib, th, om, va, vb, h, r, d)
+        ia, ib, th, om, p, q, w, c, v = rk4_stages(bridge_rates, k, ia, ib, th, om, va, vb, h, r, d)
         e_in, e_fr, e_load, e_cu, e_visc = e_in + p, e_fr + q, e_load + w, e_cu + c, e_visc + v
         sum_va += va
         sum_vb += vb
