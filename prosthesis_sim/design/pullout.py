@@ -275,11 +275,30 @@ def slip_time(motor: StepperParams, driver: DriverParams, omega: float, load: fl
 
 def steady_point(motor: StepperParams, driver: DriverParams, omega: float, hold_time: float = STEADY_HOLD,
                  ramp_time: float = 0.5) -> SteadyPoint:
-    """The held load at ``omega`` by bisection on :func:`slip_time` (zero if the motor loses steps unloaded),
-    beside the ramp figure; the averaged regulator's sub-step refined to :data:`ANALYSIS_SUBSTEP`."""
-    driver = replace(driver, substep=min(driver.substep, ANALYSIS_SUBSTEP))
-    top = LOAD_TOP_FACTOR * holding_torque(motor, driver.current_limit, PULLOUT_LOAD_ANGLE) + motor.detent_torque
+    """The held load at ``omega`` (:func:`held_load`) beside the ramp figure of :func:`measure_point`; the averaged
+    regulator's sub-step refined to :data:`ANALYSIS_SUBSTEP`."""
+    driver = analysis_driver(driver)
     ramp = measure_point(motor, driver, omega, ramp_time).pullout_torque
+    held, delay, light_load_slip = _bisect_held(motor, driver, omega, hold_time)
+    return SteadyPoint(omega, held, ramp, delay, light_load_slip)
+
+
+def held_load(motor: StepperParams, driver: DriverParams, omega: float, hold_time: float = STEADY_HOLD) -> float:
+    """:attr:`SteadyPoint.held_load` of :func:`steady_point` alone (the sweep's limit needs no ramp figure) [N*m]."""
+    return _bisect_held(motor, analysis_driver(driver), omega, hold_time)[0]
+
+
+def analysis_driver(driver: DriverParams) -> DriverParams:
+    """``driver`` with the averaged regulator's sub-step refined to :data:`ANALYSIS_SUBSTEP`."""
+    return replace(driver, substep=min(driver.substep, ANALYSIS_SUBSTEP))
+
+
+def _bisect_held(motor: StepperParams, driver: DriverParams, omega: float, hold_time: float
+                 ) -> tuple[float, float, float]:
+    """The held load at ``omega`` by bisection on :func:`slip_time` (zero if the motor loses steps unloaded), the
+    slip delay at the smallest load that slipped and the lighter load that slipped (the fields of
+    :class:`SteadyPoint` but the ramp figure)."""
+    top = LOAD_TOP_FACTOR * holding_torque(motor, driver.current_limit, PULLOUT_LOAD_ANGLE) + motor.detent_torque
     run_up = RunUp.of(motor, driver, omega, hold_time)
 
     def slip(load: float) -> float:
@@ -287,7 +306,7 @@ def steady_point(motor: StepperParams, driver: DriverParams, omega: float, hold_
 
     delay = slip(0.0)
     if math.isfinite(delay):
-        return SteadyPoint(omega, 0.0, ramp, delay)
+        return 0.0, delay, math.nan
     lo, hi = 0.0, top
     for _ in range(STEADY_BISECTIONS):
         mid = 0.5 * (lo + hi)
@@ -296,13 +315,14 @@ def steady_point(motor: StepperParams, driver: DriverParams, omega: float, hold_
             hi, delay = mid, t
         else:
             lo = mid
-    # the bisection assumes every lighter load holds: check some; below the lightest that slipped, the heaviest
-    # that held is the figure (zero if the lightest checked slipped)
-    slipped = [f for f in LIGHTER_LOADS if math.isfinite(slip(f * lo))]
-    if not slipped:
-        return SteadyPoint(omega, lo, ramp, delay)
-    below = [f for f in LIGHTER_LOADS if f < min(slipped)]
-    return SteadyPoint(omega, max(below) * lo if below else 0.0, ramp, delay, light_load_slip=min(slipped) * lo)
+    # the bisection assumes every lighter load holds: check some, lightest first; below the lightest that slipped
+    # (the heavier ones then need no run), the heaviest that held is the figure (zero if the lightest slipped)
+    held: list[float] = []
+    for f in sorted(LIGHTER_LOADS):
+        if math.isfinite(slip(f * lo)):
+            return (max(held) * lo if held else 0.0), delay, f * lo
+        held.append(f)
+    return lo, delay, math.nan
 
 
 def steady_speeds(driver: DriverParams, points: int) -> list[float]:

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from prosthesis_base.params import replace
-from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque, speed_grid, steady_point
+from prosthesis_sim.design.pullout import PULLOUT_LOAD_ANGLE, friction_torque, held_load, speed_grid
 from prosthesis_sim.models.driver import DriverParams
 from prosthesis_sim.models.stepper.loop import pullout_current, pullout_current_array
 from prosthesis_sim.models.stepper.params import StepperParams
@@ -96,10 +96,11 @@ class SteadyPullout:
 @functools.lru_cache(maxsize=512)
 def held_curve(motor: StepperParams, driver: DriverParams, points: int) -> tuple[FloatArray, FloatArray]:
     """Speeds (0 first) and the load held at each [rad/s], [N*m]: at 0 the analytic pull-out torque less the
-    Coulomb friction, elsewhere :func:`steady_point` of the motor alone (ideal gear) with ``driver``."""
+    Coulomb friction, elsewhere :func:`held_load` (the load :func:`steady_point` holds) of the motor alone (ideal
+    gear) with ``driver``."""
     alone = replace(motor, gear_efficiency=1.0, gear_backdrive_efficiency=1.0)
     speeds = speed_grid(alone, driver, points)
     standstill = (holding_torque(alone, pullout_current(alone, driver, 0.0), PULLOUT_LOAD_ANGLE)
                   - friction_torque(alone, driver, 0.0))
-    held = [standstill] + [steady_point(alone, driver, w).held_load for w in speeds]
+    held = [standstill] + [held_load(alone, driver, w) for w in speeds]
     return np.array([0.0, *speeds]), np.array(held)
