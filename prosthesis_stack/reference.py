@@ -185,12 +185,13 @@ class Simulation:
             motor = self.drive.advance(dt, prev.finger.motor_load_torque, brake_torque)
             return motor, self.finger.advance(dt, x, v)
         h = dt / self._exchanges
-        motor, finger = prev.motor, prev.finger
-        for _ in range(self._exchanges):
+        motor, load = prev.motor, prev.finger.motor_load_torque
+        for k in range(self._exchanges):
             x, v = rod_drive(self.cfg.finger, motor.theta, motor.omega)
-            motor = self.drive.advance(h, finger.motor_load_torque, brake_torque)
-            finger = self.finger.advance(h, x, v)
-        return motor, finger
+            motor = self.drive.advance(h, load, brake_torque)
+            if k < self._exchanges - 1:  # within the step only the rod's load on the motor is exchanged
+                load = self.finger.advance_load(h, x, v)
+        return motor, self.finger.advance(h, x, v)
 
 
 def simulate(cfg: SystemConfig | None = None, scenario: Scenario | str = "grasp_hold_release",

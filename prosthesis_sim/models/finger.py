@@ -216,6 +216,22 @@ class FingerSide:
 
     def advance(self, dt: float, x_drive: float, v_drive: float = 0.0) -> FingerState:
         """Integrate exactly ``dt`` [s] with the drive-rod motor end at ``x_drive + v_drive * t`` [m, m/s]."""
+        self._integrate(dt, x_drive, v_drive)
+        self.state = self._output()
+        return self.state
+
+    def advance_load(self, dt: float, x_drive: float, v_drive: float = 0.0) -> float:
+        """:meth:`advance` for the rod exchanges within a macro step: the same integration, but only the new
+        state's ``motor_load_torque`` [N*m] is computed (the rest of :class:`FingerState`, the joints' efforts
+        above all, costs most of a step); ``state`` is left as it was, so the macro step ends with :meth:`advance`."""
+        self._integrate(dt, x_drive, v_drive)
+        return self._motor_load_torque(self._evaluate()[6])
+
+    def _motor_load_torque(self, rod: float) -> float:
+        """The rod force ``rod`` [N] as the load on the motor shaft [N*m]."""
+        return -rod * self._torque_per_force
+
+    def _integrate(self, dt: float, x_drive: float, v_drive: float) -> None:
         if not dt > 0.0:
             raise ValueError(f"dt = {dt} s: must be positive")
         n_sub = max(1, math.ceil(dt / self.substep - 1e-9))
@@ -228,8 +244,6 @@ class FingerSide:
         self._x_drive = x_drive + v_drive * dt
         self._v_drive = v_drive
         self.time += dt
-        self.state = self._output()
-        return self.state
 
     # --- outputs --------------------------------------------------------------------------------
 
@@ -260,7 +274,7 @@ class FingerSide:
             velocities=tuple(qd),
             efforts=tuple(efforts),
             rod_force=rod,
-            motor_load_torque=-rod * self._torque_per_force,
+            motor_load_torque=self._motor_load_torque(rod),
             contact_force=(-pad_force[0], -pad_force[1], -pad_force[2]),
             normal_force=fn,
             tangential_force=abs(ft),
