@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import functools
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -276,7 +277,14 @@ def slip_time(motor: StepperParams, driver: DriverParams, omega: float, load: fl
 def steady_point(motor: StepperParams, driver: DriverParams, omega: float, hold_time: float = STEADY_HOLD,
                  ramp_time: float = 0.5) -> SteadyPoint:
     """The held load at ``omega`` (:func:`held_load`) beside the ramp figure of :func:`measure_point`; the averaged
-    regulator's sub-step refined to :data:`ANALYSIS_SUBSTEP`."""
+    regulator's sub-step refined to :data:`ANALYSIS_SUBSTEP`. A pure function of its arguments, kept per process
+    (the same point asked again, defaults spelled out or not, is not simulated again)."""
+    return _steady_point(motor, driver, float(omega), float(hold_time), float(ramp_time))
+
+
+@functools.lru_cache(maxsize=1024)
+def _steady_point(motor: StepperParams, driver: DriverParams, omega: float, hold_time: float,
+                  ramp_time: float) -> SteadyPoint:
     driver = analysis_driver(driver)
     ramp = measure_point(motor, driver, omega, ramp_time).pullout_torque
     held, delay, light_load_slip = _bisect_held(motor, driver, omega, hold_time)
