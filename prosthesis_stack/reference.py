@@ -185,13 +185,13 @@ class Simulation:
             motor = self.drive.advance(dt, prev.finger.motor_load_torque, brake_torque)
             return motor, self.finger.advance(dt, x, v)
         h = dt / self._exchanges
-        motor, load = prev.motor, prev.finger.motor_load_torque
-        for k in range(self._exchanges):
-            x, v = rod_drive(self.cfg.finger, motor.theta, motor.omega)
-            motor = self.drive.advance(h, load, brake_torque)
-            if k < self._exchanges - 1:  # within the step only the rod's load on the motor is exchanged
-                load = self.finger.advance_load(h, x, v)
-        return motor, self.finger.advance(h, x, v)
+        theta, omega, load = prev.motor.theta, prev.motor.omega, prev.finger.motor_load_torque
+        for _ in range(self._exchanges - 1):  # within the step only the rod's motion and load are exchanged
+            x, v = rod_drive(self.cfg.finger, theta, omega)
+            theta, omega = self.drive.advance_motion(h, load, brake_torque)
+            load = self.finger.advance_load(h, x, v)
+        x, v = rod_drive(self.cfg.finger, theta, omega)
+        return self.drive.advance(h, load, brake_torque), self.finger.advance(h, x, v)
 
 
 def simulate(cfg: SystemConfig | None = None, scenario: Scenario | str = "grasp_hold_release",

@@ -161,6 +161,18 @@ class StepperDrive:
         friction), ``load_stiffness`` [N*m/rad] makes the load ``load_torque - load_stiffness*(theta -
         theta_at_step_start)`` within the step.
         """
+        self._step(dt, load_torque, brake_torque, load_stiffness)
+        self.state = self._make_state()
+        return self.state
+
+    def advance_motion(self, dt: float, load_torque: float, brake_torque: float = 0.0) -> tuple[float, float]:
+        """:meth:`advance` for the rod exchanges within a macro step: the same integration, but only the rotor's new
+        angle [rad] and speed [rad/s] are returned (the exchange needs nothing else); ``state`` is left as it was,
+        so the macro step ends with :meth:`advance`."""
+        self._step(dt, load_torque, brake_torque, 0.0)
+        return self._th, self._om
+
+    def _step(self, dt: float, load_torque: float, brake_torque: float, load_stiffness: float) -> None:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt = {dt} s: must be a finite positive time step")
         if not (math.isfinite(load_torque) and math.isfinite(load_stiffness)):
@@ -200,8 +212,6 @@ class StepperDrive:
         else:
             self._integrate(n, h, shaft, anchor, *self._averaged(shaft, anchor))
             self._va, self._vb = self._regulated_voltages(self._ira, self._irb, self._ia, self._ib, self._th, self._om)
-        self.state = self._make_state()
-        return self.state
 
     def _integrate(self, n: int, h: float, shaft: Shaft, anchor: Anchor | None, rates: Any,
                    substep: Substep) -> None:
