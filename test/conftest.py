@@ -31,6 +31,10 @@ use_stack_profile()  # the tests' own participants (probes, commanders) announce
 # test can be found and stopped, orphans included.
 SESSION_MARK = "PROSTHESIS_TEST_SESSION"
 os.environ[SESSION_MARK] = str(os.getpid())
+# A shell starts a background job (`make test &`) with SIGINT ignored, and every child inherits that: `ros2 launch`
+# would then not hear the Ctrl-C a test sends it. The tests' children get the default SIGINT of a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _environment(pid: int) -> dict[str, str]:
