@@ -172,8 +172,9 @@ class MyController(Node):
 
     def _step(self, t_from: int, t_to: int) -> None:
         motor, brake = self.participant.read(self.motor), self.participant.read(self.brake)
-        assert motor is not None and brake is not None
-        self.seen.append((t_from, float(motor.position[0]), float(motor.velocity[0]), float(brake.wrench.torque.z)))
+        if motor is not None and brake is not None:  # None: an input whose producer the participant judged lost
+            self.seen.append((t_from, float(motor.position[0]), float(motor.velocity[0]),
+                              float(brake.wrench.torque.z)))
         self._publish(t_to)
 
 
