@@ -642,3 +642,29 @@ def test_a_grasp_after_lost_steps_allows_for_the_drivers_offset() -> None:
     assert max(trace.true_force[start:]) <= 25.0 + controller.params.force_tolerance
     assert abs(plant.true_force - 25.0) <= controller.params.force_tolerance
     assert plant.fights == 0 and plant.drops == 0
+
+
+def test_a_rotor_that_stalls_on_the_object_before_the_contact_is_seen_squeezes_on() -> None:
+    """The force samples stop for 40 ms (less than sensor_timeout) just before contact, as a realtime sensor's
+    can: the finger runs onto the object at close_speed and the rotor stalls there, 8 steps lost. The first
+    fresh sample shows the contact: the grasp squeezes on from where the rotor stands, the offset allowed for, and
+    holds the target. (It latched a lost-steps FAULT: the realtime respawn re-grasp's "lost 8 steps while
+    CLOSING" at 31.2 N, in a CI run.) Steps lost without contact force stay a FAULT: test_lost_steps_while_*."""
+    controller = GraspController()
+    plant = Surrogate(stiffness=20.0, contact_angle=4.0)
+    run(controller, plant, 0.05)
+    controller.set_target(25.0)
+    trace = Trace()
+    while plant.angle < plant.contact_angle - 0.5:
+        run(controller, plant, plant.dt, trace)
+    plant.freeze_sensor()
+    run(controller, plant, 0.04, trace)
+    assert controller.state is S.CLOSING and plant.true_force > 25.0, "ran onto the object unseen"
+    plant.step_offset, plant.lost_steps = 0.1, 8  # the stall: the driver's count went on, the rotor did not
+    plant.unfreeze_sensor()
+    run_until(controller, plant, S.HOLDING, 2.0, trace)
+    assert S.FAULT not in trace.states_visited(), trace.commands[-1].reason
+    assert "the rotor stalled on the object (8 steps lost, allowed for)" in next(
+        c.reason for c in trace.commands if c.state is S.SQUEEZING)
+    run(controller, plant, 0.2, trace)
+    assert controller.state is S.HOLDING and abs(plant.true_force - 25.0) <= controller.params.force_tolerance

@@ -332,6 +332,13 @@ class GraspCore:
 
     # ------------------------------------------------------------------ output
 
+    def _target_for_the_driver(self) -> float:
+        """The rotor-angle command plus the driver's offset, never past the travel (or past where the rotor
+        stands, when it is outside the travel): a wrong offset report cannot drive the finger out of its range."""
+        p = self.params
+        target = self._command + self._driver_offset
+        return min(max(target, min(p.open_angle, self._m.angle)), max(p.max_motor_angle, self._m.angle))
+
     def _output(self) -> GraspCommand:
         p = self.params
         state = self._state
@@ -345,7 +352,7 @@ class GraspCore:
             speed = p.release_speed
         holding = state in (GraspState.SQUEEZING, GraspState.HOLDING, GraspState.FAULT)
         return GraspCommand(
-            motor_target=self._command + self._driver_offset,
+            motor_target=self._target_for_the_driver(),
             speed_limit=speed,
             motor_enabled=self._act.energised,
             brake_engaged=self._act.brake_on,

@@ -41,7 +41,7 @@ class GraspController(GraspCore):
 
     def _step_closing(self, inputs: GraspInputs, dt: float, stale: bool, fresh: bool) -> None:
         p = self.params
-        if self._check_stale(inputs, stale) or self._check_lost_steps(inputs):
+        if self._check_stale(inputs, stale) or self._stalled_on_the_object(inputs) or self._check_lost_steps(inputs):
             return
         if self._phase is Phase.UNLOCK and not self._unlocked(inputs, "close"):
             return
@@ -81,6 +81,20 @@ class GraspController(GraspCore):
                 f"{self._stall.current_window:g} s at {self._m.angle:.3f} rad without contact force",
                 "stalls",
             )
+
+    def _stalled_on_the_object(self, inputs: GraspInputs) -> bool:
+        """Steps lost while closing, with the force past contact: the rotor ran onto the object before the contact
+        was seen (a late force sample at ``close_speed``) and stalled there. That is the contact, not a blind rotor:
+        the driver reports its offset and the targets allow for it (:meth:`_enter`), so the grasp squeezes on from
+        where the rotor stands. Steps lost without contact force stay a FAULT (a jam)."""
+        p = self.params
+        lost = inputs.lost_steps - self._lost_base
+        touching = self._m.force >= p.contact_threshold or inputs.force_saturated
+        if lost <= p.lost_steps_limit or not touching or self._m.angle < p.open_angle + p.free_travel:
+            return False
+        self._enter(GraspState.SQUEEZING, f"contact at {self._m.force:.2f} N: the rotor stalled on the object "
+                    f"({lost} steps lost, allowed for)")
+        return True
 
     def _close_to_limit(self, limit: float, dt: float) -> bool:
         """CLOSING with a close limit: ramp to it at ``close_speed`` and wait there; True while still moving."""
