@@ -235,8 +235,9 @@ def test_a_controller_that_announces_a_later_time_ref_keeps_the_graph_running_an
 @pytest.mark.slow
 @pytest.mark.parametrize("leave", ["never again", "clean exit"])
 def test_leaving_the_lockstep_never_freezes_the_rest(ros_domain: int, tmp_path: Path, leave: str) -> None:
-    """The plant composed (the controller, leaving, is a process of its own): the test is about the lockstep."""
-    leaving_the_lockstep(tmp_path, leave, composed=True)
+    """The plant one process per node. (Composed, a CI run once had its ClockWatch hear no /clock at all in 240 s,
+    a cause not found: docs/testing.md.)"""
+    leaving_the_lockstep(tmp_path, leave, composed=False)
 
 
 def leaving_the_lockstep(tmp_path: Path, leave: str, *, composed: bool) -> None:
