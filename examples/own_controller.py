@@ -67,8 +67,13 @@ class GraspToForce:
         if s == "CLOSING":  # fast until contact, then slower as the force nears the target
             if force >= self.target:
                 self.hold_angle = angle
-                self._go("BRAKING", t)
+                self._go("BACKING" if force > (1.0 + 0.5 * HELD_BAND) * self.target else "BRAKING", t)
             return 40.0, 30.0 if force < 1.0 else min(5.0, max(0.5, self.target - force)), True, False
+        if s == "BACKING":  # past the target (a force sample came late at the fast approach): ease off, slowly
+            if force <= (1.0 + 0.5 * HELD_BAND) * self.target:
+                self._go("BRAKING", t)
+                return 40.0, 0.5, True, True
+            return 0.0, 0.5, True, False
         if s == "BRAKING":  # creep on at the slowest speed until the brake reports its torque: in realtime the
             # newest angle can be older than the newest force (another topic), and holding it backs off the object.
             # Coils off no sooner than BRAKE_ENGAGE_WAIT after the command, as the stack's controller does
