@@ -644,7 +644,8 @@ def test_a_grasp_after_lost_steps_allows_for_the_drivers_offset() -> None:
     assert plant.fights == 0 and plant.drops == 0
 
 
-def test_a_rotor_that_stalls_on_the_object_before_the_contact_is_seen_squeezes_on() -> None:
+@pytest.mark.parametrize("report_first", [0.0, 0.005], ids=["together", "steps reported 5 ms first"])
+def test_a_rotor_that_stalls_on_the_object_before_the_contact_is_seen_squeezes_on(report_first: float) -> None:
     """The force samples stop for 40 ms (less than sensor_timeout) just before contact, as a realtime sensor's
     can: the finger runs onto the object at close_speed and the rotor stalls there, 8 steps lost. The first
     fresh sample shows the contact: the grasp squeezes on from where the rotor stands, the offset allowed for, and
@@ -661,6 +662,7 @@ def test_a_rotor_that_stalls_on_the_object_before_the_contact_is_seen_squeezes_o
     run(controller, plant, 0.04, trace)
     assert controller.state is S.CLOSING and plant.true_force > 25.0, "ran onto the object unseen"
     plant.step_offset, plant.lost_steps = 0.1, 8  # the stall: the driver's count went on, the rotor did not
+    run(controller, plant, report_first, trace)  # the driver's report can come before the force sample
     plant.unfreeze_sensor()
     run_until(controller, plant, S.HOLDING, 2.0, trace)
     assert S.FAULT not in trace.states_visited(), trace.commands[-1].reason

@@ -97,6 +97,7 @@ class GraspCore:
         self._act = Actuators()
         self._contact_samples = 0
         self._release_overdue = False
+        self._lost_since: float | None = None
         self._settle_since: float | None = None
         self._below_band_since: float | None = None
         self._overforce_since: float | None = None
@@ -238,6 +239,7 @@ class GraspCore:
         self._below_band_since = None
         self._contact_samples = 0
         self._release_overdue = False
+        self._lost_since = None
         self._stall.reset()
         if not keep_command:
             self._command = self._m.angle

@@ -41,7 +41,7 @@ class GraspController(GraspCore):
 
     def _step_closing(self, inputs: GraspInputs, dt: float, stale: bool, fresh: bool) -> None:
         p = self.params
-        if self._check_stale(inputs, stale) or self._stalled_on_the_object(inputs) or self._check_lost_steps(inputs):
+        if self._check_stale(inputs, stale) or self._lost_steps_while_closing(inputs):
             return
         if self._phase is Phase.UNLOCK and not self._unlocked(inputs, "close"):
             return
@@ -82,18 +82,35 @@ class GraspController(GraspCore):
                 "stalls",
             )
 
-    def _stalled_on_the_object(self, inputs: GraspInputs) -> bool:
-        """Steps lost while closing, with the force past contact: the rotor ran onto the object before the contact
-        was seen (a late force sample at ``close_speed``) and stalled there. That is the contact, not a blind rotor:
-        the driver reports its offset and the targets allow for it (:meth:`_enter`), so the grasp squeezes on from
-        where the rotor stands. Steps lost without contact force stay a FAULT (a jam)."""
+    def _lost_steps_while_closing(self, inputs: GraspInputs) -> bool:
+        """Steps lost while closing (True: this step is theirs). With the force past contact, the rotor ran onto the
+        object before the contact was seen (a late force sample at ``close_speed``) and stalled there: that is the
+        contact, not a blind rotor. The driver reports its offset and the targets allow for it (:meth:`_enter`),
+        so the grasp squeezes on from where the rotor stands. The driver's report can come before the force sample
+        that shows the contact, so the rotor is held where it stands for up to ``sensor_timeout`` while it comes;
+        lost steps with no contact force by then are a FAULT (a jam or an overload), held at that same target."""
         p = self.params
         lost = inputs.lost_steps - self._lost_base
-        touching = self._m.force >= p.contact_threshold or inputs.force_saturated
-        if lost <= p.lost_steps_limit or not touching or self._m.angle < p.open_angle + p.free_travel:
+        if lost <= p.lost_steps_limit:
+            self._lost_since = None
             return False
-        self._enter(GraspState.SQUEEZING, f"contact at {self._m.force:.2f} N: the rotor stalled on the object "
-                    f"({lost} steps lost, allowed for)")
+        touching = self._m.force >= p.contact_threshold or inputs.force_saturated
+        if touching and self._m.angle >= p.open_angle + p.free_travel:
+            self._lost_since = None
+            self._enter(GraspState.SQUEEZING, f"contact at {self._m.force:.2f} N: the rotor stalled on the object "
+                        f"({lost} steps lost, allowed for)")
+            return True
+        if self._lost_since is None:
+            self._lost_since = inputs.time
+            self._command, self._driver_offset = self._m.angle, self._offset_now  # held where it stands
+            self._reason = f"{lost} steps lost while closing: held, waiting for a force sample"
+        if inputs.time - self._lost_since < p.sensor_timeout:
+            return True
+        held, offset = self._command, self._driver_offset
+        self._lost_since = None
+        self._check_lost_steps(inputs)
+        self._command = self._fault_angle = held  # the FAULT holds the rotor where it was held
+        self._driver_offset = offset
         return True
 
     def _close_to_limit(self, limit: float, dt: float) -> bool:
